@@ -9,12 +9,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from vehsim.plugins import ActuatorCommand, DriverDemand, Estimate, PluginContext, SensorFrame
+from vehsim.ecu_api import ActuatorCommand, DriverDemand, PluginContext, RateOptions
 
 
 class PassThrough:
-    def __init__(self, rate_hz: float = 100.0):
-        self.rate_hz = float(rate_hz)
+    """The driver's demand to the actuators unchanged: the uncontrolled car."""
+
+    Options = RateOptions
+    INPUTS = ()
+    SIGNALS = ()
+    ACCEPTS = (DriverDemand,)
+    PRODUCES = ActuatorCommand
+
+    def __init__(self, options: RateOptions = RateOptions()):
+        self.rate_hz = options.rate_hz
         self._share = np.full(4, 0.25)
         self._ratio = 16.0
 
@@ -23,9 +31,8 @@ class PassThrough:
         self._share = driven / driven.sum()
         self._ratio = ctx.vehicle.steering.ratio
 
-    def update(self, t: float, sensors: SensorFrame, estimate: Estimate,
-               demand: DriverDemand) -> ActuatorCommand:
-        return ActuatorCommand(torque=demand.torque * self._share,
-                               brake_pressure=np.full(4, demand.brake_pressure),
-                               steer_front=demand.steering_wheel_angle / self._ratio,
-                               steer_rear=0.0)
+    def update(self, t, sensors, inputs, upstream: DriverDemand, demand: DriverDemand):
+        return ActuatorCommand(torque=upstream.torque * self._share,
+                               brake_pressure=np.full(4, upstream.brake_pressure),
+                               steer_front=upstream.steering_wheel_angle / self._ratio,
+                               steer_rear=0.0), {}

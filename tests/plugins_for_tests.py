@@ -3,43 +3,55 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from vehsim.plugins import ActuatorCommand, SensorFrame
+from vehsim.ecu_api import (ActuatorCommand, DriverDemand, Input, RateOptions, SensorFrame, Signal,
+                            param)
 
 
-class NanTorque:
+class _Layer:
+    """A controller layer that takes the driver's demand and commands the actuators."""
+
+    INPUTS = ()
+    SIGNALS = ()
+    ACCEPTS = (DriverDemand,)
+    PRODUCES = ActuatorCommand
+
+    def reset(self, ctx):
+        pass
+
+
+class NanTorque(_Layer):
     """Commands NaN wheel torque from t_nan on: the plant must diverge and be stopped."""
 
     def __init__(self, rate_hz: float = 100.0, t_nan: float = 0.5):
         self.rate_hz, self.t_nan = rate_hz, t_nan
 
-    def reset(self, ctx):
-        pass
-
-    def update(self, t, sensors, estimate, demand):
+    def update(self, t, sensors, inputs, upstream, demand):
         value = math.nan if t >= self.t_nan else 0.0
-        return ActuatorCommand(torque=np.full(4, value))
+        return ActuatorCommand(torque=np.full(4, value)), {}
 
 
-class Raises:
+class Raises(_Layer):
     """A controller that fails at t_fail: the run must stop, marked failed, outputs kept."""
 
     def __init__(self, rate_hz: float = 100.0, t_fail: float = 0.3):
         self.rate_hz, self.t_fail = rate_hz, t_fail
 
-    def reset(self, ctx):
-        pass
-
-    def update(self, t, sensors, estimate, demand):
+    def update(self, t, sensors, inputs, upstream, demand):
         if t >= self.t_fail:
             raise RuntimeError("controller exploded on purpose")
-        return ActuatorCommand()
+        return ActuatorCommand(), {}
 
 
 class RecordingEstimator:
     """Records what it is given, and estimates speed from wheel speeds (an ECU-side signal)."""
+
+    INPUTS = ()
+    OUTPUTS = (Signal("speed", "m/s", "mean wheel speed x nominal radius"),)
+    SIGNALS = ()
 
     def __init__(self, rate_hz: float = 50.0):
         self.rate_hz = rate_hz
@@ -50,7 +62,7 @@ class RecordingEstimator:
         self.radius = ctx.vehicle.wheel.rolling_radius
         self.period = ctx.period
 
-    def update(self, t, sensors, last_command):
+    def update(self, t, sensors, inputs, last_command):
         assert isinstance(sensors, SensorFrame)
         self.frames.append(t)
         return {"speed": float(np.mean(sensors.wheel_speed)) * self.radius}
@@ -60,12 +72,40 @@ class MuGuess:
     """A road-friction 'estimator' with a known answer, for the review tests: every wheel's
     mu_<w> relaxes from ``start`` to ``target`` with time constant ``tau`` [s] (no sensing)."""
 
+    INPUTS = ()
+    OUTPUTS = tuple(Signal(f"mu_{w}", "-", "road friction") for w in ("fl", "fr", "rl", "rr"))
+    SIGNALS = ()
+
     def __init__(self, rate_hz: float = 100.0, start: float = 0.5, target: float = 1.0, tau: float = 0.5):
         self.rate_hz, self.start, self.target, self.tau = rate_hz, start, target, tau
 
     def reset(self, ctx):
         pass
 
-    def update(self, t, sensors, last_command):
+    def update(self, t, sensors, inputs, last_command):
         mu = self.target + (self.start - self.target) * math.exp(-t / self.tau)
         return {f"mu_{w}": mu for w in ("fl", "fr", "rl", "rr")}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScaleOptions(RateOptions):
+    gain: float = param(2.0, lo=0.0, hi=10.0, doc="output = gain x input")
+
+
+class Scale:
+    """Publishes ``gain`` x its input ``x``: a consumer to build chains and cycles with."""
+
+    Options = ScaleOptions
+    INPUTS = (Input("x", "m/s", "any speed"),)
+    OUTPUTS = (Signal("x", "m/s", "gain x input"),)
+    SIGNALS = (Signal("seen", "m/s", "the input as read"),)
+
+    def __init__(self, options: ScaleOptions = ScaleOptions()):
+        self.options, self.rate_hz = options, options.rate_hz
+
+    def reset(self, ctx):
+        pass
+
+    def update(self, t, sensors, inputs, last_command):
+        x = inputs["x"]
+        return {"x": self.options.gain * x, "seen": x}

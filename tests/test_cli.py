@@ -10,7 +10,7 @@ import pytest
 
 from conftest import REPO, SCENARIOS
 from vehsim.cli import main
-from vehsim.linear import BicycleModel
+from vehsim.linear import bicycle_model
 from vehsim.tyre.magic_formula import MagicFormulaTyre
 from vehsim.vehicle import load_vehicle
 
@@ -46,7 +46,7 @@ def test_info_json_matches_the_bicycle_model(capsys):
     info = json.loads(capsys.readouterr().out)
     vehicle = load_vehicle("seed000_ev")
     tyre = MagicFormulaTyre.from_tir(TYRE)
-    bike = BicycleModel.from_vehicle(vehicle, tyre, aligning=True)
+    bike = bicycle_model(vehicle, tyre, aligning=True)
     assert info["mass_kg"] == 1412.0
     assert sum(info["static_wheel_loads_N"].values()) == pytest.approx(1412.0 * 9.81, rel=1e-4)
     assert info["characteristic_speed_kph"] == pytest.approx(bike.characteristic_speed * 3.6)

@@ -19,7 +19,9 @@ from vehsim.drivers import OpenLoopDriver, OpenLoopOptions, ReplayDriver
 from vehsim.errors import ConfigError
 from vehsim.manoeuvres import fmvss126
 from vehsim.metrics import distance_to_polyline
-from vehsim.plugins import PluginContext, SensorFrame, Track, create
+from conftest import plugin_context
+from vehsim.ecu_api import SensorFrame, Track
+from vehsim.plugins import create
 from vehsim.profiles import Profile, profile_value
 from vehsim.scenario import Scenario, scenario_from_dict
 from vehsim.sim import simulate
@@ -83,8 +85,7 @@ def test_replay_csv_reproduces_trace(tmp_path):
                header="t,steering_wheel_angle_deg,brake_pressure", comments="")
     drv = create("driver", "replay", {"file": str(csv), "replay_brake": True})
     assert isinstance(drv, ReplayDriver)
-    from vehsim.vehicle import load_vehicle
-    drv.reset(PluginContext(vehicle=load_vehicle("seed000_ev"), period=0.01, seed=0))
+    drv.reset(plugin_context("seed000_ev", period=0.01))
     for tq in np.linspace(0.0, 5.0, 101):
         d = drv.update(float(tq), _frame(tq))
         assert math.degrees(d.steering_wheel_angle) == pytest.approx(np.interp(tq, t, swa), abs=1e-9)

@@ -18,7 +18,7 @@ import pytest
 import vehsim
 from conftest import SCENARIOS
 from vehsim.cli import main
-from vehsim.linear import BicycleModel
+from vehsim.linear import bicycle_model
 from vehsim.manoeuvres import fmvss126, speed_search
 
 QUIET = {"output.rrd": False, "output.parquet": False}
@@ -167,7 +167,7 @@ def test_fmvss126_cli_shortened(tmp_path):
     assert "overall **incomplete**" in (tmp_path / "summary.md").read_text()
     assert s["a_deg"]["value"] == pytest.approx(22.9, abs=1.0)
     sc = vehsim.load_scenario(SCENARIOS / "fmvss126_sis.toml")
-    bike = BicycleModel.from_vehicle(sc.vehicle, sc.tyre, aligning=True)
+    bike = bicycle_model(sc.vehicle, sc.tyre, aligning=True)
     vx = 80 / 3.6
     swa_03g = 0.3 * 9.81 / (vx * bike.yaw_rate_gain(vx)) * sc.vehicle.steering.ratio
     assert s["a"]["value"] == pytest.approx(swa_03g, rel=0.15)

@@ -72,7 +72,7 @@ def test_result_api(run_dir):
     _, res = run_dir
     assert res["yaw_rate"].shape == res["t"].shape
     assert res.to_arrow().num_rows == res["t"].size
-    assert set(res.paths) == {"parquet", "rrd", "metrics"}
+    assert set(res.paths) == {"parquet", "timing", "rrd", "metrics"}
 
 
 def test_derived_channels(run_dir):
@@ -139,9 +139,9 @@ def test_estimator_metrics_against_a_known_answer():
                               **{"estimator.name": "plugins_for_tests:MuGuess"})
     m = vehsim.run(sc).metrics["metrics"]
     for w in ("fl", "fr", "rl", "rr"):
-        assert m[f"est_mu_{w}_error_max"] == {"value": pytest.approx(0.5, abs=1e-9), "unit": "-"}
-        assert m[f"est_mu_{w}_convergence_time"]["value"] == pytest.approx(0.5 * math.log(10), abs=0.011)
-        assert 0 < m[f"est_mu_{w}_error_rms"]["value"] < 0.5
+        assert m[f"est_mu_guess_mu_{w}_error_max"] == {"value": pytest.approx(0.5, abs=1e-9), "unit": "-"}
+        assert m[f"est_mu_guess_mu_{w}_convergence_time"]["value"] == pytest.approx(0.5 * math.log(10), abs=0.011)
+        assert 0 < m[f"est_mu_guess_mu_{w}_error_rms"]["value"] < 0.5
 
 
 def test_stability_band_needs_all_three_parameters():

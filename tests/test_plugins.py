@@ -32,7 +32,7 @@ def test_estimator_runs_at_its_rate_and_is_recorded():
                               **{"estimator.name": "plugins_for_tests:RecordingEstimator",
                                  "estimator.options": {"rate_hz": 50.0}, "sensors.preset": "ideal"})
     res = vehsim.run(sc)
-    est = res["est.speed"]
+    est = res["est.recording_estimator.speed"]
     # 50 Hz: a new value every 20 steps, held in between.
     changes = np.flatnonzero(np.diff(est) != 0.0) + 1
     assert np.all(changes % 20 == 0)

@@ -18,7 +18,7 @@ def test_readme_plugin_example_runs():
     from conftest import SCENARIOS
 
     text = (REPO / "README.md").read_text()
-    code = re.search(r"```python\n(import numpy as np\nfrom vehsim.plugins import ActuatorCommand.*?)```",
+    code = re.search(r"```python\n(import numpy as np\nfrom dataclasses import dataclass\nfrom vehsim.ecu_api import.*?)```",
                      text, re.S).group(1)
     module = types.ModuleType("readme_example")
     exec(code, module.__dict__)

@@ -41,7 +41,7 @@ def test_review_entities(review):
                 "/plots/sideslip", "/plots/sideslip_rate", "/plots/lateral_acceleration",
                 "/phase_plane/axes", "/phase_plane/trajectory", "/phase_plane/state", "/phase_plane/band"]
     for w in WHEELS:
-        expected += [f"/est/mu_{w}", f"/plots/mu_road/{w}", f"/plots/slip_ratio/{w}", f"/plots/slip_angle/{w}",
+        expected += [f"/est/mu_guess/mu_{w}", f"/plots/mu_road/{w}", f"/plots/slip_ratio/{w}", f"/plots/slip_angle/{w}",
                      f"/plots/tyre_fx/{w}", f"/plots/tyre_fy/{w}", f"/plots/torque/{w}/motor", f"/plots/torque/{w}/brake"]
     missing = [e for e in expected if e not in data]
     assert not missing, missing
@@ -89,9 +89,9 @@ def test_estimate_vs_truth_views(review):
     _, _, (_, data, bp) = review
     views = blueprint_views(bp)
     for w in WHEELS:
-        v = views[f"mu_{w}: estimate vs truth"]
-        assert v["class"] == "TimeSeries" and v["contents"] == [f"+ /est/mu_{w}", f"+ /plots/mu_road/{w}"]
-    _, est = column(data["/est/mu_fl"], "Scalars:scalars")
+        v = views[f"mu_guess.mu_{w}: estimate vs truth"]
+        assert v["class"] == "TimeSeries" and v["contents"] == [f"+ /est/mu_guess/mu_{w}", f"+ /plots/mu_road/{w}"]
+    _, est = column(data["/est/mu_guess/mu_fl"], "Scalars:scalars")
     valid = est[:, 0][np.isfinite(est[:, 0])]
     assert valid[0] < 0.6 and valid[-1] > 0.99  # MuGuess: 0.5 -> 1.0 with tau 0.5 s over 3 s
     assert "Estimates" in blueprint_tabs(bp)

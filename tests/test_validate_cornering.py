@@ -31,14 +31,14 @@ import pytest
 
 import vehsim
 from conftest import SCENARIOS
-from vehsim.linear import BicycleModel, steady_cornering
+from vehsim.linear import bicycle_model, steady_cornering
 
 TARGET_AY = 1.3  # m/s^2, inside |ay| <= 1.5
 
 
 def _steady_circle(kph: float, camber: bool = False):
     base = vehsim.load_scenario(SCENARIOS / "step_steer.toml")
-    bike = BicycleModel.from_vehicle(base.vehicle, base.tyre, aligning=True)
+    bike = bicycle_model(base.vehicle, base.tyre, aligning=True)
     vx = kph / 3.6
     delta = TARGET_AY / vx**2 * (bike.wheelbase + bike.understeer_gradient * vx**2)
     swa_deg = math.degrees(delta * base.vehicle.steering.ratio)

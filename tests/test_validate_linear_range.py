@@ -1,6 +1,6 @@
 """Validation: yaw-rate step response at 80 km/h in the linear range vs the bicycle model.
 
-Reference: vehsim.reference.bicycle.yaw_transfer on vehsim.linear.BicycleModel.from_vehicle(
+Reference: vehsim.reference.bicycle.yaw_transfer on vehsim.linear.bicycle_model(
 seed000_ev, its tyre, aligning=True); tyres without camber (plant.tyre_camber false).
 wn and zeta are fitted to the step response with the zero's time constant held at the
 bicycle model's value (a free zero makes the fit ill-conditioned); the same fit on the

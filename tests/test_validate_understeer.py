@@ -14,7 +14,7 @@ import pytest
 
 import vehsim
 from conftest import SCENARIOS
-from vehsim.linear import BicycleModel, quasi_static_understeer_gradient
+from vehsim.linear import bicycle_model, quasi_static_understeer_gradient
 
 QUIET = {"output.rrd": False, "output.parquet": False}
 
@@ -41,7 +41,7 @@ def test_iso4138_circle_understeer_gradient_vs_two_track_model():
     ramp = sc.file.driver.options["speed_ramp_kph_s"] / 3.6  # m/s^2
     ref = quasi_static_understeer_gradient(sc.vehicle, sc.tyre, radius=100.0, ay_range=(0.5, 2.0),
                                            ax=ramp)
-    bike = BicycleModel.from_vehicle(sc.vehicle, sc.tyre, aligning=True)
+    bike = bicycle_model(sc.vehicle, sc.tyre, aligning=True)
     u = mm["understeer_gradient"]["value"]
     assert res.ok and u > 0
     assert u == pytest.approx(ref, rel=0.10)

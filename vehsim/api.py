@@ -20,6 +20,17 @@ from vehsim.scenario import Scenario
 from vehsim.sim import RunResult, simulate
 
 
+def ecu_metrics(timing: dict[str, dict]) -> dict[str, dict]:
+    """Mean and largest compute time per update [us] of each ECU plug-in, and the largest as a
+    share of its period (above 1: it would miss its deadline on this machine)."""
+    out = {}
+    for pid, t in timing.items():
+        out[f"ecu_{pid}_compute_us_mean"] = {"value": t["compute_us_mean"], "unit": "us"}
+        out[f"ecu_{pid}_compute_us_max"] = {"value": t["compute_us_max"], "unit": "us"}
+        out[f"ecu_{pid}_budget_used_max"] = {"value": t["compute_us_max"] * 1e-6 * t["rate_hz"], "unit": "-"}
+    return out
+
+
 def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = False,
         stability_band: mx.PhasePlaneBand | mx.PhasePlaneTable | None = None) -> RunResult:
     """Simulate ``scenario``; with ``out``, write timeseries.parquet, metrics.json and run.rrd there.
@@ -55,7 +66,9 @@ def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = F
     }
     extra, track_info, hit_cones = manoeuvre_metrics(scenario, result.channels, result.ok)
     man_info = extra.pop("_manoeuvre_info", None)
-    result.metrics = info | {"metrics": run_metrics(result.channels) | extra}
+    result.metrics = info | {"metrics": run_metrics(result.channels) | extra | ecu_metrics(result.ecu_timing)}
+    result.metrics["ecu"] = {"calibration": dict(scenario.calibration.sources),
+                             "stack": scenario.stack.describe(), "compute": result.ecu_timing}
     if band is not None:
         excess = mx.band_excess(*band, result.channels["beta"], result.channels["beta_rate"])
         result.metrics["metrics"] |= mx.phase_plane_excursion(result.channels["t"], excess)
@@ -67,8 +80,15 @@ def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = F
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         if f.output.parquet:
-            result.paths["parquet"] = write_parquet(out / "timeseries.parquet", result.channels,
-                                                    {"scenario": scenario.name, "status": result.status})
+            # Wall-clock compute times go to a file of their own: timeseries.parquet stays
+            # identical between runs of the same scenario and seed.
+            timing = {k: v for k, v in result.channels.items() if k.startswith("ecu.")}
+            series = {k: v for k, v in result.channels.items() if k not in timing}
+            meta = {"scenario": scenario.name, "status": result.status}
+            result.paths["parquet"] = write_parquet(out / "timeseries.parquet", series, meta)
+            if timing:
+                result.paths["timing"] = write_parquet(out / "ecu_timing.parquet",
+                                                       {"t": result.channels["t"]} | timing, meta)
         if f.output.rrd:
             geo = corner_geometry(scenario.vehicle, scenario.tyre)
             track = scenario.track()

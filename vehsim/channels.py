@@ -4,9 +4,12 @@ Parquet columns, Rerun entities, metrics and the README table all come from thes
 SI units; angles in rad. Frames: world x, y, z (z up); chassis frame x forward, y left, z up.
 
 Truth channels are written by the plant kernels at every physics step. ECU-side channels are
-prefixed: ``sensor.<name>`` (what the sensors delivered), ``est.<name>`` (estimator outputs),
-``cmd.<name>`` (controller commands), ``driver.<name>`` (driver demand); they are recorded at
-their plug-in's rate and held between updates. Derived channels are computed after the run
+prefixed: ``sensor.<name>`` (what the sensors delivered), ``driver.<name>`` (driver demand),
+``est.<id>.<name>`` (an estimator's outputs and internal signals), ``ctrl.<id>.<name>`` (a
+controller layer's output and internal signals), ``cmd.<name>`` (the command the actuators
+receive) and ``ecu.<id>.compute_us`` (each ECU plug-in's compute time per update, wall clock);
+they are recorded at their plug-in's rate and held between updates, with the units the
+plug-ins declare (``vehsim info --plugin NAME``; ``RunResult.units``). Derived channels are computed after the run
 from the recorded ones and the scenario (``vehsim.derived``), at the physics rate.
 """
 
@@ -91,14 +94,14 @@ UNITS: dict[str, str] = {n: u for n, u, _ in BODY_CHANNELS + DERIVED_CHANNELS} |
 
 
 def estimate_truth_pairs(names) -> list[tuple[str, str]]:
-    """(estimate, truth) channel pairs among ``names``: ``est.mu_<w>`` with the road's
-    ``mu_road_<w>``, any other ``est.<name>`` with the truth channel ``<name>`` if recorded."""
+    """(estimate, truth) channel pairs among ``names``: ``est.<id>.mu_<w>`` with the road's
+    ``mu_road_<w>``, any other ``est.<id>.<name>`` with the truth channel ``<name>`` if recorded."""
     names = set(names)
     pairs = []
     for name in sorted(names):
         if not name.startswith("est."):
             continue
-        base = name[4:]
+        base = name.rsplit(".", 1)[-1]
         truth = f"mu_road_{base[3:]}" if base.startswith("mu_") and base[3:] in WHEEL_SUFFIXES else base
         if truth in names and truth != "t":
             pairs.append((name, truth))

@@ -2,7 +2,7 @@
 
     vehsim run SCENARIO [--out DIR] [--seed N] [--duration S] [--set key.path=value ...] [--quiet]
     vehsim list
-    vehsim info VEHICLE [--json]
+    vehsim info VEHICLE [--json] | vehsim info --plugin NAME [--json]
     vehsim tyre eval TIR --inputs IN.csv --out OUT.csv [--mode 111]
     vehsim tyre plot TIR --out DIR
     vehsim bench [--json] [--scenario S] [--duration S]
@@ -87,22 +87,72 @@ def cmd_run(args) -> int:
 
 def cmd_list(args) -> int:
     from vehsim.paths import MODELS_DIR
-    from vehsim.plugins import _builtin, available
+    from vehsim.plugins import GROUPS, available, describe
     from vehsim.vehicle import list_vehicles
 
     print("vehicles: ", ", ".join(list_vehicles()))
     print("tyres:    ", ", ".join(sorted(p.stem for p in (MODELS_DIR / "tyres").glob("*.tir"))))
     print("roads:    ", ", ".join(sorted(p.stem for p in (MODELS_DIR / "roads").glob("*.toml"))))
     print("scenarios:", ", ".join(sorted(p.stem for p in SCENARIOS_DIR.glob("*.toml"))))
-    for kind in ("driver", "estimator", "controller"):
-        names = sorted(set(_builtin(kind)) | set(available(kind)))
-        print(f"{kind + 's:':10s}", ", ".join(names) or "(none)")
+    for kind in GROUPS:
+        print(f"{kind}s:")
+        for name in sorted(available(kind)) or ["(none)"]:
+            if name == "(none)":
+                print("  (none)")
+                continue
+            d = describe(kind, name)
+            print(f"  {name:16s} {d['summary']} ({len(d['options'])} options)")
+            if d.get("outputs"):
+                outputs = ", ".join(f"{o['name']} [{o['unit']}]" for o in d["outputs"])
+                print(f"  {'':16s} outputs: {outputs}")
+    print("(vehsim info --plugin NAME: options, inputs, outputs and signals with units)")
     return 0
 
 
+def _short(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    text = str(value)
+    return text if len(text) <= 24 else text[:21] + "..."
+
+
+def _print_plugin(info: dict, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(info, indent=2, default=str))
+        return
+    print(f"{info['name']} ({info['kind']}, {info['class']})")
+    print(f"  {info['summary']}")
+    if info["kind"] == "controller":
+        print(f"  takes {' | '.join(info['accepts'])} -> produces {info['produces']}")
+    if info["options"]:
+        print("  options:")
+        for o in info["options"]:
+            unit = f" {o['unit']}" if o["unit"] else ""
+            allowed = f" {o['allowed']}" if o["allowed"] else ""
+            print(f"    {o['name']:22s} = {_short(o['default']):>10s}{unit:10s}{allowed:18s} {o['doc']}")
+    for title in ("inputs", "outputs", "signals"):
+        if info.get(title):
+            print(f"  {title}:")
+            for s in info[title]:
+                extra = " (per wheel: _fl _fr _rl _rr)" if s.get("per_wheel") else ""
+                extra += " (optional)" if s.get("optional") else ""
+                print(f"    {s['name']:22s} [{s['unit']}] {s['doc']}{extra}")
+
+
 def cmd_info(args) -> int:
+    if args.plugin:
+        from vehsim.plugins import describe, kind_of
+
+        kind = kind_of(args.plugin)
+        if kind is None:
+            raise ConfigError("vehsim info", "--plugin", args.plugin,
+                              "not a registered plug-in (see vehsim list)")
+        _print_plugin(describe(kind, args.plugin), args.json)
+        return 0
+    if not args.vehicle:
+        raise ConfigError("vehsim info", "VEHICLE", None, "name a vehicle, or --plugin NAME")
     from vehsim.linear import vehicle_info
-    from vehsim.scenario import resolve_tyre
+    from vehsim.paths import resolve_tyre
     from vehsim.tyre.magic_formula import MagicFormulaTyre
     from vehsim.vehicle import load_vehicle
 
@@ -216,8 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("list", help="vehicles, tyres, roads, scenarios and plug-ins").set_defaults(func=cmd_list)
 
-    i = sub.add_parser("info", help="vehicle data and linear handling figures")
-    i.add_argument("vehicle")
+    i = sub.add_parser("info", help="vehicle data and linear handling figures, or a plug-in's "
+                                    "options, inputs and outputs")
+    i.add_argument("vehicle", nargs="?")
+    i.add_argument("--plugin", help="a registered driver, estimator or controller (vehsim list)")
     i.add_argument("--tyre", help="tyre file instead of the vehicle's")
     i.add_argument("--json", action="store_true")
     i.set_defaults(func=cmd_info)

@@ -143,12 +143,43 @@ def merge(base: Mapping, override: Mapping) -> dict:
     return out
 
 
+def _path_keys(dotted: str) -> list[str | int]:
+    """'a.b[1].c' or 'a.b.1.c' -> ['a', 'b', 1, 'c'] (an index selects an array element)."""
+    keys: list[str | int] = []
+    for part in dotted.split("."):
+        name, _, rest = part.partition("[")
+        if name:
+            keys.append(int(name) if name.isdigit() else name)
+        while rest:
+            index, _, rest = rest.partition("]")
+            if not index.isdigit():
+                raise ConfigError(None, dotted, index, "an array index must be a whole number")
+            keys.append(int(index))
+            rest = rest.removeprefix("[")
+    return keys
+
+
 def set_path(table: dict, dotted: str, value: Any) -> None:
-    """Set ``table['a']['b']['c'] = value`` for ``dotted = 'a.b.c'``, creating tables."""
-    keys = dotted.split(".")
-    node = table
-    for key in keys[:-1]:
-        node = node.setdefault(key, {})
-        if not isinstance(node, dict):
+    """Set ``table['a']['b']['c'] = value`` for ``dotted = 'a.b.c'``, creating tables;
+    ``estimators[0].options.x`` (or ``estimators.0.options.x``) sets a field of an array's
+    element."""
+    keys = _path_keys(dotted)
+    node: Any = table
+    for key, nxt in zip(keys[:-1], keys[1:]):
+        if isinstance(key, int):
+            if not isinstance(node, list) or not -len(node) <= key < len(node):
+                raise ConfigError(None, dotted, value, f"no element {key} in this array")
+            node = node[key]
+        else:
+            if not isinstance(node, dict):
+                raise ConfigError(None, dotted, value, f"'{key}' is not in a table")
+            node = node.setdefault(key, [] if isinstance(nxt, int) else {})
+        if not isinstance(node, (dict, list)):
             raise ConfigError(None, dotted, value, f"'{key}' is not a table")
-    node[keys[-1]] = value
+    last = keys[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or not -len(node) <= last < len(node):
+            raise ConfigError(None, dotted, value, f"no element {last} in this array")
+    elif not isinstance(node, dict):
+        raise ConfigError(None, dotted, value, f"'{last}' is not in a table")
+    node[last] = value

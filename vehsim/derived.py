@@ -54,12 +54,12 @@ def yaw_rate_ref(scenario, ch: dict[str, np.ndarray]) -> YawRateRef | None:
     mu of the road under the CG at the start, delta_f from :func:`front_steer` (NaN, before the
     first ECU update, taken as 0). None without a steering channel or samples.
     """
-    from vehsim.linear import BicycleModel
+    from vehsim.linear import bicycle_model
 
     delta = front_steer(scenario, ch)
     if delta is None or ch["t"].size == 0:
         return None
-    ref = mx.YawReference.from_bicycle(BicycleModel.from_vehicle(scenario.vehicle, scenario.tyre))
+    ref = mx.YawReference.from_bicycle(bicycle_model(scenario.vehicle, scenario.tyre))
     mu0 = start_mu(scenario, ch)
     return YawRateRef(ref(np.nan_to_num(delta), ch["vx"], mu0), mu0)
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from vehsim.config import from_mapping, param
 from vehsim.errors import ConfigError
-from vehsim.plugins import DriverDemand, PluginContext, SensorFrame
+from vehsim.ecu_api import DriverDemand, PluginContext, SensorFrame
 from vehsim.profiles import Profile, profile_value
 from vehsim.vehicle import GRAVITY
 
@@ -94,6 +94,8 @@ class OpenLoopOptions(SpeedHoldOptions):
 
 class OpenLoopDriver:
     """Steering-wheel angle, torque and brake from profiles; optional PI speed hold."""
+
+    Options = OpenLoopOptions
 
     def __init__(self, options: OpenLoopOptions = OpenLoopOptions()):
         self.options = options
@@ -203,6 +205,8 @@ class PathFollowDriver:
     With ``release_at_entry`` the speed hold stops once the estimated x reaches the first cone.
     Needs ``sensors.gnss.enabled = true`` (checked at reset) and a scenario ``[track]``.
     """
+
+    Options = PathFollowOptions
 
     def __init__(self, options: PathFollowOptions = PathFollowOptions()):
         self.options = options
@@ -413,6 +417,8 @@ class ReplayDriver:
 
     A relative ``file`` is taken relative to the scenario file, then to the working directory.
     """
+
+    Options = ReplayOptions
 
     def __init__(self, options: ReplayOptions, trace: dict[str, np.ndarray]):
         self.options = options

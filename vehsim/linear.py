@@ -1,4 +1,6 @@
-"""The linear single-track (bicycle) model of a vehicle, with its analytic results.
+"""The plant-side linear references: the bicycle model of a vehicle on its tyre (the model
+itself, :class:`controllers.common.bicycle.BicycleModel`, is defined once on the ECU side) and
+the quasi-static two-track car.
 
 States [vy, r] (lateral velocity [m/s], yaw rate [rad/s]), input front road-wheel angle delta
 [rad]; axle cornering stiffnesses C_f, C_r [N/rad] (two tyres each, at the static loads) and,
@@ -35,72 +37,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.common.bicycle import BicycleModel
 from vehsim.tyre.magic_formula import MagicFormulaTyre, cornering_stiffness
 from vehsim.vehicle import GRAVITY, VehicleSpec
 
 
-@dataclass(frozen=True)
-class BicycleModel:
-    mass: float            # kg
-    yaw_inertia: float     # kg m^2
-    lf: float              # m
-    lr: float              # m
-    c_front: float         # N/rad, axle
-    c_rear: float          # N/rad, axle
-    trail_front: float = 0.0  # m, pneumatic trail at zero slip
-    trail_rear: float = 0.0   # m
-
-    @classmethod
-    def from_vehicle(cls, vehicle: VehicleSpec, tyre: MagicFormulaTyre,
-                     aligning: bool = False) -> "BicycleModel":
-        """Stiffnesses at the static loads; ``aligning`` adds the tyres' pneumatic trails."""
-        loads = vehicle.static_wheel_loads
-        c = np.asarray(cornering_stiffness(tyre, loads), dtype=float)
-        tf, tr = pneumatic_trail(tyre, loads[[0, 2]]) if aligning else (0.0, 0.0)
-        return cls(vehicle.mass.total, vehicle.mass.yaw_inertia, vehicle.mass.cg_to_front_axle,
-                   vehicle.mass.cg_to_rear_axle, float(c[0] + c[1]), float(c[2] + c[3]),
-                   float(tf), float(tr))
-
-    @property
-    def wheelbase(self) -> float:
-        return self.lf + self.lr
-
-    @property
-    def understeer_gradient(self) -> float:
-        """K [rad/(m/s^2)]: steer needed per lateral acceleration beyond the Ackermann angle."""
-        lf, lr = self.lf - self.trail_front, self.lr + self.trail_rear
-        return self.mass / (lf + lr) * (lr / self.c_front - lf / self.c_rear)
-
-    @property
-    def characteristic_speed(self) -> float:
-        """sqrt(L/K) [m/s] (understeer: speed of maximum yaw gain); NaN when K <= 0."""
-        k = self.understeer_gradient
-        return math.sqrt(self.wheelbase / k) if k > 0 else math.nan
-
-    @property
-    def critical_speed(self) -> float:
-        """sqrt(-L/K) [m/s] (oversteer: the speed at which the car becomes unstable); NaN when K >= 0."""
-        k = self.understeer_gradient
-        return math.sqrt(-self.wheelbase / k) if k < 0 else math.nan
-
-    def yaw_rate_gain(self, vx: float) -> float:
-        """Steady-state r / delta [1/s] at speed vx [m/s]."""
-        return vx / (self.wheelbase + self.understeer_gradient * vx * vx)
-
-    def state_matrices(self, vx: float) -> tuple[np.ndarray, np.ndarray]:
-        """A (2x2), B (2,) of d[vy, r]/dt = A [vy, r] + B delta."""
-        m, iz, a, b, cf, cr = self.mass, self.yaw_inertia, self.lf, self.lr, self.c_front, self.c_rear
-        # Moment arms of the axle forces about the CG, shortened/lengthened by the trails.
-        af, br = a - self.trail_front, b + self.trail_rear
-        A = np.array([[-(cf + cr) / (m * vx), -vx - (a * cf - b * cr) / (m * vx)],
-                      [-(af * cf - br * cr) / (iz * vx), -(af * a * cf + br * b * cr) / (iz * vx)]])
-        return A, np.array([cf / m, af * cf / iz])
-
-    def natural_frequency_damping(self, vx: float) -> tuple[float, float]:
-        """Undamped natural frequency [rad/s] and damping ratio of the yaw mode at vx."""
-        A, _ = self.state_matrices(vx)
-        wn2 = np.linalg.det(A)
-        return math.sqrt(wn2), -np.trace(A) / (2.0 * math.sqrt(wn2))
+def bicycle_model(vehicle: VehicleSpec, tyre: MagicFormulaTyre, aligning: bool = False) -> BicycleModel:
+    """The bicycle model of ``vehicle`` on ``tyre``: axle stiffnesses at the static loads (the
+    plant's Magic Formula); ``aligning`` adds the tyres' pneumatic trails."""
+    loads = vehicle.static_wheel_loads
+    c = np.asarray(cornering_stiffness(tyre, loads), dtype=float)
+    trails = pneumatic_trail(tyre, loads[[0, 2]]) if aligning else (0.0, 0.0)
+    return BicycleModel.from_axles(vehicle, c, trails)
 
 
 def pneumatic_trail(tyre: MagicFormulaTyre, fz) -> np.ndarray:
@@ -123,7 +71,7 @@ def _two_track_gradient(vehicle: VehicleSpec, tyre: MagicFormulaTyre, speed: flo
 
 def vehicle_info(vehicle: VehicleSpec, tyre: MagicFormulaTyre) -> dict:
     """What ``vehsim info`` prints: masses, loads, stiffnesses, understeer, speeds."""
-    bike = BicycleModel.from_vehicle(vehicle, tyre, aligning=True)
+    bike = bicycle_model(vehicle, tyre, aligning=True)
     loads = vehicle.static_wheel_loads
 
     def speed_kph(v: float) -> float | None:  # None (JSON null) where the speed does not exist
@@ -286,7 +234,7 @@ def steady_cornering(vehicle: VehicleSpec, tyre: MagicFormulaTyre, speed: float,
         res[3:7] = (driven * torque - o["Rl"] * fx + my - iw * ax / o["Re"]) / (m * GRAVITY * 0.1)
         return res, (vy, delta, torque, fz, fx, fy, mz, kappa, alpha)
 
-    bike = BicycleModel.from_vehicle(v, tyre, aligning=True)
+    bike = bicycle_model(v, tyre, aligning=True)
     delta0 = (l + bike.understeer_gradient * speed**2) * r / speed
     x0 = np.array([r * lr - m * lf * ay * speed / (bike.c_rear * l), delta0, 0.0, 0, 0, 0, 0])
     sol, info, ok, msg = fsolve(lambda x: forces(x)[0], x0, xtol=1e-13, full_output=True)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from vehsim.vehicle import GRAVITY
+# The references are ECU-side definitions (controllers.common); the metrics use them.
+from controllers.common.phase_plane import PhasePlaneBand, PhasePlaneTable, band_excess  # noqa: F401
+from controllers.common.reference import SEED000_YAW_MARGIN, YawReference  # noqa: F401
 
 
 def _metric(value: float, unit: str) -> dict:
@@ -36,7 +38,6 @@ def run_metrics(channels: dict[str, np.ndarray]) -> dict[str, dict]:
 # the signal helpers (``first_crossing``, ``distance_to_polyline``) return plain floats/arrays.
 # ---------------------------------------------------------------------------------------------
 
-from dataclasses import dataclass  # kept below run_metrics: this section only adds
 
 
 def first_crossing(t: np.ndarray, x: np.ndarray, level: float, t_from: float | None = None,
@@ -184,165 +185,6 @@ def yaw_rate_error(yaw_rate: np.ndarray, reference: np.ndarray,
 def peak_sideslip(beta: np.ndarray) -> dict:
     """Peak body sideslip max |beta| [rad] (the channel is 0 below 0.1 m/s)."""
     return _metric(_max_abs(np.asarray(beta, dtype=float)), "rad")
-
-
-# --- seed 000 section 4.1: friction-bounded reference yaw rate (eqs 29-31) ------------------
-
-SEED000_YAW_MARGIN = 0.85  # seed 000 eq 31: safety factor on the friction limit mu g / vx
-
-
-@dataclass(frozen=True)
-class YawReference:
-    """Parameters of the seed 000 reference yaw rate (eqs 29-31).
-
-    ``wheelbase`` l [m]; ``stability_factor`` K [s^2/m^2] of eq 29; ``margin`` the eq 31 factor
-    (0.85 in the seed); ``gravity`` [m/s^2].
-    """
-    wheelbase: float
-    stability_factor: float
-    margin: float = SEED000_YAW_MARGIN
-    gravity: float = GRAVITY
-
-    @classmethod
-    def from_axles(cls, mass: float, lf: float, lr: float, c_front: float, c_rear: float,
-                   margin: float = SEED000_YAW_MARGIN) -> YawReference:
-        """Eq 30, K = (m / l^2) (lf / K_r - lr / K_f).
-
-        The seed's K_f, K_r are negative (its slip angles, eqs 36-37, make F_y = K alpha with
-        K < 0); here ``c_front``, ``c_rear`` are the positive axle cornering stiffnesses
-        C = -K [N/rad], so K = (m / l^2) (lr / C_f - lf / C_r) (> 0 for understeer).
-        """
-        if c_front <= 0 or c_rear <= 0:
-            raise ValueError(f"cornering stiffnesses must be positive magnitudes [N/rad]; got "
-                             f"c_front={c_front}, c_rear={c_rear} (the seed's K_f, K_r = -C)")
-        l = lf + lr
-        return cls(l, mass / l ** 2 * (lr / c_front - lf / c_rear), margin)
-
-    @classmethod
-    def from_bicycle(cls, model, margin: float = SEED000_YAW_MARGIN) -> YawReference:
-        """From a ``vehsim.linear.BicycleModel``: K = understeer gradient / wheelbase."""
-        return cls(model.wheelbase, model.understeer_gradient / model.wheelbase, margin)
-
-    def steady_state(self, delta_f, vx):
-        """Eq 29: gamma_ss = vx delta_f / (l (1 + K vx^2)) [rad/s]."""
-        vx = np.asarray(vx, dtype=float)
-        return vx * np.asarray(delta_f, dtype=float) / (
-            self.wheelbase * (1.0 + self.stability_factor * vx * vx))
-
-    def limit(self, mu, vx):
-        """Eq 31 bound margin mu g / vx [rad/s]; +inf at vx <= 0 (no bound at standstill)."""
-        vx = np.asarray(vx, dtype=float)
-        num = self.margin * np.asarray(mu, dtype=float) * self.gravity * np.ones_like(vx)
-        return np.divide(num, vx, out=np.full(np.broadcast(num, vx).shape, np.inf),
-                         where=vx > 0)
-
-    def __call__(self, delta_f, vx, mu):
-        """Eq 31: gamma* = min(|gamma_ss|, margin mu g / vx) sgn(delta_f) [rad/s]."""
-        gss = self.steady_state(delta_f, vx)
-        return np.minimum(np.abs(gss), self.limit(mu, vx)) * np.sign(delta_f)
-
-
-# --- seed 000 eq 32: beta-betadot phase-plane stability region --------------------------------
-
-@dataclass(frozen=True)
-class PhasePlaneBand:
-    """Seed 000 eq 32, the double-linear boundary B1 <= A beta + beta_dot <= B2.
-
-    ``slope`` A [1/s], ``lower`` B1 and ``upper`` B2 [rad/s]. The seed makes A, B1, B2 functions
-    of vx, delta_f and mu (see ``PhasePlaneTable``); it gives no numbers, so there is no default.
-    """
-    slope: float
-    lower: float
-    upper: float
-
-    def __post_init__(self):
-        if not self.lower < self.upper:
-            raise ValueError(f"phase-plane band needs lower < upper; got B1={self.lower}, "
-                             f"B2={self.upper}")
-
-    def excess(self, beta, beta_dot):
-        """How far A beta + beta_dot lies outside [B1, B2] [rad/s] (0 inside)."""
-        return band_excess(self.slope, self.lower, self.upper, beta, beta_dot)
-
-    def contains(self, beta, beta_dot):
-        return self.excess(beta, beta_dot) <= 0.0
-
-
-def band_excess(a, b1, b2, beta, beta_dot):
-    """How far A beta + beta_dot lies outside [B1, B2] [rad/s] (0 inside); A, B1, B2 scalars or per sample."""
-    s = np.asarray(a) * np.asarray(beta, dtype=float) + np.asarray(beta_dot, dtype=float)
-    return np.maximum(np.maximum(s - b2, b1 - s), 0.0)
-
-
-@dataclass(frozen=True, eq=False)
-class PhasePlaneTable:
-    """Seed 000 section 4.1: A, B1, B2 pre-computed on a (vx, delta_f, mu) grid, interpolated.
-
-    ``vx`` [m/s], ``delta`` [rad], ``mu`` [-] are ascending 1-D grids; ``slope``, ``lower``,
-    ``upper`` are arrays of shape (len(vx), len(delta), len(mu)). Lookup is trilinear, with the
-    query clamped to the grid (no extrapolation).
-    """
-    vx: np.ndarray
-    delta: np.ndarray
-    mu: np.ndarray
-    slope: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-
-    def __post_init__(self):
-        shape = (len(self.vx), len(self.delta), len(self.mu))
-        for name in ("vx", "delta", "mu"):
-            g = np.asarray(getattr(self, name), dtype=float)
-            if g.ndim != 1 or g.size < 1 or np.any(np.diff(g) <= 0):
-                raise ValueError(f"phase-plane table grid '{name}' must be 1-D and ascending")
-        for name in ("slope", "lower", "upper"):
-            if np.shape(getattr(self, name)) != shape:
-                raise ValueError(f"phase-plane table '{name}' has shape "
-                                 f"{np.shape(getattr(self, name))}, expected {shape}")
-
-    @classmethod
-    def from_function(cls, vx, delta, mu, band_of) -> PhasePlaneTable:
-        """Tabulate ``band_of(vx, delta, mu) -> PhasePlaneBand`` on the grid."""
-        bands = [[[band_of(v, d, m) for m in mu] for d in delta] for v in vx]
-        pick = lambda f: np.array([[[f(b) for b in row] for row in plane] for plane in bands])
-        return cls(np.asarray(vx, float), np.asarray(delta, float), np.asarray(mu, float),
-                   pick(lambda b: b.slope), pick(lambda b: b.lower), pick(lambda b: b.upper))
-
-    def lookup(self, vx, delta, mu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(A, B1, B2) at the query points (arrays broadcast together)."""
-        q = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (vx, delta, mu)))
-        idx, wts = [], []
-        for grid, v in zip((self.vx, self.delta, self.mu), q):
-            g = np.asarray(grid, dtype=float)
-            if g.size == 1:
-                idx.append((np.zeros(v.shape, int), np.zeros(v.shape, int)))
-                wts.append(np.zeros(v.shape))
-                continue
-            vc = np.clip(v, g[0], g[-1])
-            i = np.clip(np.searchsorted(g, vc, side="right") - 1, 0, g.size - 2)
-            idx.append((i, i + 1))
-            wts.append((vc - g[i]) / (g[i + 1] - g[i]))
-        out = []
-        for table in (self.slope, self.lower, self.upper):
-            tab = np.asarray(table, dtype=float)
-            acc = np.zeros(q[0].shape)
-            for corner in range(8):
-                bits = [(corner >> k) & 1 for k in range(3)]
-                w = np.ones(q[0].shape)
-                ii = []
-                for k, bit in enumerate(bits):
-                    w = w * (wts[k] if bit else 1.0 - wts[k])
-                    ii.append(idx[k][bit])
-                acc = acc + w * tab[ii[0], ii[1], ii[2]]
-            out.append(acc)
-        return out[0], out[1], out[2]
-
-    def excess(self, beta, beta_dot, vx, delta, mu):
-        a, b1, b2 = self.lookup(vx, delta, mu)
-        return band_excess(a, b1, b2, beta, beta_dot)
-
-    def contains(self, beta, beta_dot, vx, delta, mu):
-        return self.excess(beta, beta_dot, vx, delta, mu) <= 0.0
 
 
 def phase_plane_excursion(t: np.ndarray, excess: np.ndarray) -> dict[str, dict]:

@@ -31,3 +31,15 @@ def resolve_scenario(name: str) -> Path:
         return bundled
     known = ", ".join(sorted(q.stem for q in SCENARIOS_DIR.glob("*.toml")))
     raise ConfigError(name, "<file>", name, f"scenario file not found; bundled: {known}")
+
+
+def resolve_tyre(name: str, source=None, field: str = "tyre") -> Path:
+    """A .tir path, or the name of a bundled tyre (models/tyres/<name>.tir); ``source`` and
+    ``field`` name the file and field that gave it, for the error message."""
+    path = Path(name)
+    if path.suffix.lower() != ".tir":
+        path = MODELS_DIR / "tyres" / f"{name}.tir"
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in (MODELS_DIR / "tyres").glob("*.tir")))
+        raise ConfigError(source, field, name, f"tyre file not found; bundled: {known}")
+    return path

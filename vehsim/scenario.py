@@ -30,11 +30,14 @@ from pathlib import Path
 from typing import Any
 
 from vehsim.actuators import FaultEvent
+from vehsim.calibration import EcuTable, calibration_of, load_calibration
 from vehsim.config import from_mapping, load_toml, param, set_path
+from vehsim.ecu_api import Calibration, Track
+from vehsim.ecu_config import StackSpec, StageSpec, resolve_stack, stage_tables, validate_options
 from vehsim.errors import ConfigError
-from vehsim.paths import MODELS_DIR
+from vehsim.paths import resolve_tyre  # noqa: F401 (callers import it from here)
 from vehsim.plant import InitialState
-from vehsim.plugins import Track, create
+from vehsim.plugins import create
 from vehsim.road import Road, bundled_roads, load_road
 from vehsim.sensors import SensorSuiteSpec, load_sensor_spec
 from vehsim.tyre.magic_formula import MagicFormulaTyre
@@ -240,8 +243,11 @@ class ScenarioFile:
     seed: int = param(0, lo=0, hi=2**32 - 1)
     initial: InitialSpec = InitialSpec()
     driver: PluginSpec = PluginSpec(name="open_loop")
-    estimator: PluginSpec = PluginSpec(name="none")
-    controller: PluginSpec = PluginSpec(name="passthrough")
+    ecu: EcuTable = EcuTable()
+    estimators: tuple[StageSpec, ...] = ()
+    controllers: tuple[StageSpec, ...] = ()
+    estimator: StageSpec | None = None     # older scenarios: one estimator
+    controller: StageSpec | None = None    # older scenarios: one controller (default passthrough)
     sensors: dict = field(default_factory=dict)
     faults: tuple[FaultSpec, ...] = ()
     plant: PlantSpec = PlantSpec()
@@ -264,6 +270,9 @@ class Scenario:
     sensors: SensorSuiteSpec
     faults: tuple[FaultEvent, ...]
     raw: dict
+    stack: StackSpec
+    calibration: Calibration           # what the ECU was calibrated with ([ecu])
+    driver_calibration: Calibration    # the test driver's: the scenario's own vehicle and tyre
 
     @property
     def name(self) -> str:
@@ -303,22 +312,12 @@ class Scenario:
             return Track()
         return Track(path=self.file.track.reference_path(lay, self.vehicle), cones=lay.cones.copy())
 
-    def plugin(self, kind: str):
-        """A fresh instance of the scenario's driver / estimator / controller (None for 'none')."""
-        spec: PluginSpec = getattr(self.file, kind)
-        if spec.name == "none":
-            return None
-        return create(kind, spec.name, spec.options, self.source, f"{kind}.options")
-
-
-def resolve_tyre(name: str, source) -> Path:
-    path = Path(name)
-    if path.suffix.lower() != ".tir":
-        path = MODELS_DIR / "tyres" / f"{name}.tir"
-    if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in (MODELS_DIR / "tyres").glob("*.tir")))
-        raise ConfigError(source, "tyre", name, f"tyre file not found; bundled: {known}")
-    return path
+    def plugin(self, kind: str = "driver"):
+        """A fresh instance of the scenario's driver (the ECU stack: ``vehsim.ecu_loop``)."""
+        if kind != "driver":
+            raise ValueError("only the driver is a single plug-in; the ECU stack is scenario.stack")
+        spec: PluginSpec = self.file.driver
+        return create("driver", spec.name, spec.options, self.source, "driver.options")
 
 
 def _apply_overrides(data: dict, overrides: dict[str, Any], source) -> dict:
@@ -366,11 +365,15 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
         if not sensors.gnss.enabled:
             raise ConfigError(source, "sensors.gnss.enabled", False,
                               "the path_follow driver reads its position from GNSS: set true")
-    scenario = Scenario(f, str(source or "<inline>"), vehicle, tyre, tyre_model, road, sensors, faults, data)
-    for kind in ("driver", "estimator", "controller"):
-        scenario.plugin(kind)  # unknown plug-in or bad options fail here, before anything runs
     if f.driver.name == "none":
         raise ConfigError(source, "driver.name", "none", "a scenario needs a driver")
+    stack = resolve_stack(*stage_tables(f.estimators, f.controllers, f.estimator, f.controller, source),
+                          source)
+    calibration = load_calibration(f.ecu, f.vehicle, source, relative=lambda p: _relative(p, source))
+    scenario = Scenario(f, str(source or "<inline>"), vehicle, tyre, tyre_model, road, sensors, faults,
+                        data, stack, calibration, calibration_of(vehicle, tyre))
+    scenario.plugin("driver")   # unknown plug-ins or bad options fail here, before anything runs
+    validate_options(stack, source)
     return scenario
 
 

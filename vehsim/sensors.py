@@ -21,7 +21,7 @@ import numpy as np
 
 from vehsim import channels as ch
 from vehsim.config import from_mapping, param
-from vehsim.plugins import GnssFix, SensorFrame
+from vehsim.ecu_api import SENSOR_GROUPS, GnssFix, SensorFrame
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -98,22 +98,39 @@ def sensor_channel_names(spec: SensorSuiteSpec) -> list[str]:
     return names
 
 
+_UNIT_OF = {"ax": "m/s^2", "ay": "m/s^2", "az": "m/s^2", "roll_rate": "rad/s", "pitch_rate": "rad/s",
+            "yaw_rate": "rad/s", "wheel_speed": "rad/s", "wheel_accel": "rad/s^2", "steer": "rad",
+            "steering_wheel_angle": "rad", "motor_torque": "N m", "brake_pressure": "bar",
+            "gnss_x": "m", "gnss_y": "m", "gnss_vx": "m/s", "gnss_vy": "m/s", "gnss_heading": "rad"}
+
+
+def sensor_channel_units(spec: SensorSuiteSpec) -> dict[str, str]:
+    """``sensor.<name>`` -> unit, for this suite's channels."""
+    out = {}
+    for name in sensor_channel_names(spec):
+        base = name if name in _UNIT_OF else name.rsplit("_", 1)[0]
+        out[f"sensor.{name}"] = _UNIT_OF[base]
+    return out
+
+
 # Groups in the order of the channel vector; each samples its truth columns on its own grid.
-_GROUPS = ("accel", "gyro", "wheel_speed", "steer", "motor_torque", "brake_pressure", "gnss")
+_GROUPS = SENSOR_GROUPS
 _NOISE_BLOCK = 1 << 14  # standard normals drawn per refill of the noise buffer
 
 
 @numba.njit(cache=True)
 def _sample(k, rec, steering_wheel_angle, dt, col, pos, grp, bias, noise, quantum, g_every, g_lag,
-            g_state, wheel_pos, accel_pos, swa_pos, gnss_pos, values, normals, n_used):
+            g_state, wheel_pos, accel_pos, swa_pos, gnss_pos, values, normals, n_used, fresh, stamp):
     """Sample every group whose sample instant has passed at step ``k`` into ``values``.
 
-    g_state[g] = [next sample step, last sample instant, previous sample instant]. Returns the
-    number of normals used and whether the GNSS group sampled.
+    g_state[g] = [next sample step, last sample instant, previous sample instant]; ``fresh[g]``
+    is set when group g samples in this call, ``stamp[g]`` to the time [s] of the truth row it
+    read. Returns the number of normals used and whether the GNSS group sampled.
     """
     gnss_sampled = False
     n_groups = g_every.shape[0]
     for g in range(n_groups):
+        fresh[g] = False
         st = g_state[g]
         if k < st[0]:
             continue
@@ -122,6 +139,8 @@ def _sample(k, rec, steering_wheel_angle, dt, col, pos, grp, bias, noise, quantu
         st[2] = st[1]
         st[1] = instant
         r = max(instant - g_lag[g], 0)
+        fresh[g] = True
+        stamp[g] = r * dt
         for c in range(col.shape[0]):
             if grp[c] != g:
                 continue
@@ -209,6 +228,8 @@ class SensorSuite:
         self._slots = (at["wheel_speed_fl"], at["wheel_accel_fl"], at["steering_wheel_angle"],
                        at.get("gnss_x", 0))
         self._values = np.zeros(len(self.names))
+        self._fresh = np.zeros(len(_GROUPS), dtype=np.bool_)
+        self._stamp = np.full(len(_GROUPS), np.nan)
         self._normals = np.empty(0)
         self._n_used = 0
         self._fix: GnssFix | None = None
@@ -223,7 +244,7 @@ class SensorSuite:
         self._n_used, gnss_sampled = _sample(
             k, rec, steering_wheel_angle, self.dt, self._col, self._pos, self._grp, self._bias,
             self._noise, self._quantum, self._every, self._lag, self._state, wheel, accel, swa, gnss,
-            self._values, self._normals, self._n_used)
+            self._values, self._normals, self._n_used, self._fresh, self._stamp)
         v = self._values.copy()
         if gnss_sampled:
             instant = int(self._state[6, 1])
@@ -232,7 +253,8 @@ class SensorSuite:
         return SensorFrame(t=k * self.dt, accel=v[0:3], gyro=v[3:6], wheel_speed=v[wheel:wheel + 4],
                            wheel_accel=v[accel:accel + 4], steer=v[accel + 4:accel + 8],
                            steering_wheel_angle=steering_wheel_angle, motor_torque=v[swa + 1:swa + 5],
-                           brake_pressure=v[swa + 5:swa + 9], gnss=self._fix, _values=v)
+                           brake_pressure=v[swa + 5:swa + 9], gnss=self._fix, fresh=self._fresh.copy(),
+                           stamp=self._stamp.copy(), _values=v)
 
     def values(self, frame: SensorFrame) -> np.ndarray:
         """The frame as the ``sensor.*`` channel values, in ``self.names`` order."""

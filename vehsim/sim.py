@@ -2,8 +2,9 @@
 
 Timing: MuJoCo runs the physics steps between ECU ticks in its own loop; the plant records
 the truth of step k (time t_k = k dt) as row k. On an ECU tick at step k the sensor suite
-samples the recorded truth, then driver, estimator and controller run in that order; the
-command acts on the actuators from the next step (brake and steering, which are MuJoCo
+samples the recorded truth, then the driver, the estimators and the controller layers run
+in that order (:class:`vehsim.ecu_loop.EcuStack`); the command acts on the actuators from
+the next step (brake and steering, which are MuJoCo
 constraints, one step later), so the ECU has one physics step of computation delay, as a
 real one has at least one sample.
 
@@ -13,7 +14,6 @@ stops there, is marked failed with the time and cause, and keeps everything reco
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,10 +22,10 @@ import mujoco
 import numpy as np
 
 from vehsim import channels as ch
+from vehsim.ecu_loop import EcuStack, PluginError, SignalLog
 from vehsim.plant import BAD_QACC, OK, STATUS_TEXT, Plant, attached
-from vehsim.plugins import ActuatorCommand, DriverDemand, PluginContext
 from vehsim.scenario import Scenario
-from vehsim.sensors import SensorSuite
+from vehsim.sensors import SensorSuite, sensor_channel_units
 
 
 @dataclass
@@ -39,6 +39,8 @@ class RunResult:
     wall_time: float
     metrics: dict = field(default_factory=dict)
     paths: dict[str, Path] = field(default_factory=dict)
+    ecu_timing: dict[str, dict] = field(default_factory=dict)  # per ECU plug-in: compute time
+    units: dict[str, str] = field(default_factory=dict)        # of the sensor.* / ECU-side channels
 
     @property
     def ok(self) -> bool:
@@ -56,44 +58,6 @@ class RunResult:
         return self.to_arrow().to_pandas()
 
 
-class _EcuLog:
-    """ECU-side channels, recorded when they change and held between updates."""
-
-    def __init__(self, prefix: str):
-        self.prefix = prefix
-        self.names: list[str] | None = None
-        self.steps: list[int] = []
-        self.rows: list[np.ndarray] = []
-
-    def add(self, k: int, values: dict[str, float] | tuple[list[str], np.ndarray]) -> None:
-        if isinstance(values, tuple):
-            names, row = values
-        else:
-            names, row = list(values), np.fromiter(values.values(), float, len(values))
-        if self.names is None:
-            self.names = names
-        elif names is not self.names and names != self.names:
-            raise RuntimeError(f"{self.prefix} channels changed during the run: {names} != {self.names}")
-        self.steps.append(k)
-        self.rows.append(row)
-
-    def columns(self, n: int) -> dict[str, np.ndarray]:
-        if not self.names or n == 0:
-            return {}
-        rows = np.vstack(self.rows)
-        # Zero-order hold: each step takes the latest update at or before it (NaN before the first).
-        pos = np.searchsorted(np.array(self.steps), np.arange(n), side="right") - 1
-        out = {}
-        for j, name in enumerate(self.names):
-            col = np.where(pos >= 0, rows[np.maximum(pos, 0), j], math.nan)
-            out[f"{self.prefix}.{name}"] = col
-        return out
-
-
-def _every(rate_hz: float, dt: float) -> int:
-    return max(int(round(1.0 / (rate_hz * dt))), 1)
-
-
 def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
     """Run ``scenario`` in memory (no files); see :func:`vehsim.run` for outputs."""
     f = scenario.file
@@ -105,22 +69,14 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
                   tyre_model=scenario.tyre_model)
     plant.reset(f.initial.state())
     sensors = SensorSuite(scenario.sensors, dt, f.seed)
-    driver, estimator, controller = (scenario.plugin(k) for k in ("driver", "estimator", "controller"))
-    every = {}
-    track = scenario.track()
-    for kind, plugin in (("driver", driver), ("estimator", estimator), ("controller", controller)):
-        if plugin is not None:
-            every[kind] = _every(plugin.rate_hz, dt)
-            plugin.reset(PluginContext(vehicle=scenario.vehicle, period=every[kind] * dt,
-                                       seed=f.seed, track=track))
-    tick = math.gcd(*every.values())
+    ecu = EcuStack(scenario, dt, n)
+    tick = ecu.tick_every
     # Load (or compile) the sensor kernel now, so the run's wall time measures simulation only.
     SensorSuite(scenario.sensors, dt, f.seed).sample(0, np.zeros((1, ch.N_TRUTH)), 0.0)
 
     # Filled (not np.zeros) so the pages are mapped now, not by page faults inside the loop.
     rec = np.full((n, ch.N_TRUTH), np.nan)
-    logs = {p: _EcuLog(p) for p in ("sensor", "driver", "est", "cmd")}
-    demand, estimate, command = DriverDemand(), {}, ActuatorCommand()
+    sensor_log = SignalLog("sensor", tuple(sensors.names), n // tick + 1)
     status, failure = "ok", None
     bar = None
     if progress:
@@ -144,29 +100,20 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
             last = k - 1
             if last % tick:
                 continue
-            t = last * dt
             try:
-                frame = sensors.sample(last, rec, demand.steering_wheel_angle)
-                logs["sensor"].add(last, (sensors.names, sensors.values(frame)))
-                if last % every["driver"] == 0:
-                    demand = driver.update(t, frame)
-                    logs["driver"].add(last, {"steering_wheel_angle": demand.steering_wheel_angle,
-                                              "torque": demand.torque, "brake_pressure": demand.brake_pressure})
-                if estimator is not None and last % every["estimator"] == 0:
-                    estimate = dict(estimator.update(t, frame, command))
-                    logs["est"].add(last, estimate)
-                if controller is not None and last % every["controller"] == 0:
-                    command = controller.update(t, frame, estimate, demand)
-                    logs["cmd"].add(last, command.channels())
-                    steer = np.array([command.steer_front, command.steer_front,
-                                      command.steer_rear, command.steer_rear])
-                    plant.command(np.asarray(command.torque, float), np.asarray(command.brake_pressure, float), steer)
-            except Exception as exc:  # a plug-in failed: stop, keep what was recorded
-                status = "failed"
-                failure = {"time": t, "cause": f"{type(exc).__name__} in a plug-in: {exc}"}
+                frame = sensors.sample(last, rec, ecu.demand.steering_wheel_angle)
+                sensor_log.add(last, sensors.values(frame))
+                command = ecu.tick(last, frame)
+            except PluginError as exc:  # a plug-in failed: stop, keep what was recorded
+                status, failure = "failed", {"time": last * dt, "cause": str(exc)}
                 break
+            if command is not None:
+                steer = np.array([command.steer_front, command.steer_front,
+                                  command.steer_rear, command.steer_rear])
+                plant.command(np.asarray(command.torque, float),
+                              np.asarray(command.brake_pressure, float), steer)
             if bar is not None and last % 1000 < tick:
-                bar.n = round(t, 3)
+                bar.n = round(last * dt, 3)
                 bar.refresh()
     wall = time.perf_counter() - t0
     if bar is not None:
@@ -174,6 +121,7 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
 
     k_done = plant.rows_recorded
     channels = {name: rec[:k_done, j].copy() for j, name in enumerate(ch.TRUTH_NAMES)}
-    for log in logs.values():
-        channels.update(log.columns(k_done))
-    return RunResult(scenario, channels, status, failure, wall)
+    channels |= sensor_log.columns(k_done)
+    channels |= ecu.columns(k_done)
+    return RunResult(scenario, channels, status, failure, wall, ecu_timing=ecu.timing(),
+                     units=sensor_channel_units(scenario.sensors) | ecu.units)

@@ -815,7 +815,7 @@ def _plot_launches(path: Path, curves) -> Path:
 # Check 4: linear range vs bicycle model
 # ---------------------------------------------------------------------------------------------
 def linear_step(kph: float = 80.0, target_ay: float = 1.0, stiff: bool = False):
-    from vehsim.linear import BicycleModel
+    from vehsim.linear import bicycle_model
     from vehsim.reference.bicycle import YawTransfer, fit_yaw_transfer, yaw_transfer
     from vehsim.scenario import resolve_tyre
     from vehsim.tyre.magic_formula import MagicFormulaTyre
@@ -823,7 +823,7 @@ def linear_step(kph: float = 80.0, target_ay: float = 1.0, stiff: bool = False):
 
     veh = load_vehicle("seed000_ev")
     tyre = MagicFormulaTyre.from_tir(resolve_tyre(veh.wheel.tyre, None))
-    bike = BicycleModel.from_vehicle(veh, tyre, aligning=True)
+    bike = bicycle_model(veh, tyre, aligning=True)
     vx = kph / 3.6
     delta = target_ay / vx**2 * (bike.wheelbase + bike.understeer_gradient * vx**2)
     swa = math.degrees(delta * veh.steering.ratio)

@@ -1,0 +1,97 @@
+"""The seed 000 planar vehicle model (eqs 1-5) as pure functions of (state, input, parameters).
+
+Body frame x forward, y left; wheel order fl fr rl rr; SI units. The ECU builds
+:class:`PlanarParams` from its calibration; nothing here reads the plant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vehsim.ecu_api import GRAVITY, Calibration
+
+
+@dataclass(frozen=True)
+class PlanarParams:
+    """m [kg], iz [kg m^2], lf, lr, h [m], track_front, track_rear [m], radius (4,) [m]
+    (effective rolling radii), wheel_inertia [kg m^2], pitch_gradient [rad/(m/s^2)] (body
+    pitch per longitudinal acceleration, + nose down for braking: see :func:`pitch_gradient`)."""
+
+    m: float
+    iz: float
+    lf: float
+    lr: float
+    h: float
+    track_front: float
+    track_rear: float
+    radius: np.ndarray
+    wheel_inertia: float
+    pitch_gradient: float
+
+    @classmethod
+    def from_calibration(cls, cal: Calibration) -> PlanarParams:
+        """The ECU's planar model parameters: its vehicle file and its tyre's radii."""
+        v = cal.vehicle
+        return cls(v.mass.total, v.mass.yaw_inertia, v.mass.cg_to_front_axle, v.mass.cg_to_rear_axle,
+                   v.mass.cg_height, v.track.front, v.track.rear, np.asarray(cal.tyre.rolling_radius, float),
+                   v.wheel.spin_inertia, pitch_gradient(cal))
+
+    @property
+    def wheelbase(self) -> float:
+        return self.lf + self.lr
+
+    @property
+    def wheel_xy(self) -> np.ndarray:
+        """(4, 2) wheel centres from the CG [m]."""
+        bf, br = self.track_front / 2, self.track_rear / 2
+        return np.array([[self.lf, bf], [self.lf, -bf], [-self.lr, br], [-self.lr, -br]])
+
+
+def pitch_gradient(cal: Calibration) -> float:
+    """Quasi-static body pitch per longitudinal acceleration, d theta / d a_x [rad/(m/s^2)]
+    (negative: accelerating pitches the nose up, theta + nose down).
+
+    The load transfer m a_x h / l (eq 5) compresses one axle and extends the other through the
+    wheel rate in series with the tyre's vertical stiffness (no anti-dive / anti-squat
+    geometry): theta = -(m a_x h / (2 l^2)) (1 / k_f + 1 / k_r), k the series rates per wheel.
+    """
+    v = cal.vehicle
+    kt = float(cal.tyre.params["VERTICAL_STIFFNESS"])
+    series = [1.0 / (1.0 / axle.wheel_rate + 1.0 / kt) for axle in (v.suspension.front, v.suspension.rear)]
+    l = v.wheelbase
+    return -v.mass.total * v.mass.cg_height / (2.0 * l * l) * (1.0 / series[0] + 1.0 / series[1])
+
+
+def longitudinal_acceleration(specific_force_x: float, pitch_grad: float) -> float:
+    """a_x [m/s^2] from the accelerometer's specific force f_x [m/s^2] of a pitching body:
+    f_x = a_x - g sin(theta), theta = pitch_grad a_x (small angles), so
+    a_x = f_x / (1 + g pitch_grad). Without it a launch at 0.4 g reads about 4 % too high,
+    an error that integrates to metres per second."""
+    return specific_force_x / (1.0 + GRAVITY * pitch_grad)
+
+
+def wheel_loads(ax: float, ay: float, p: PlanarParams) -> np.ndarray:
+    """Eq 5: quasi-static tyre loads [N] (4,) at accelerations ax, ay [m/s^2] (mean track B)."""
+    m, l, h = p.m, p.wheelbase, p.h
+    b = 0.5 * (p.track_front + p.track_rear)
+    front, rear = m * GRAVITY * p.lr / (2 * l), m * GRAVITY * p.lf / (2 * l)
+    dlong = m * ax * h / (2 * l)
+    return np.array([front - dlong - m * ay * h * p.lr / (b * l), front - dlong + m * ay * h * p.lr / (b * l),
+                     rear + dlong - m * ay * h * p.lf / (b * l), rear + dlong + m * ay * h * p.lf / (b * l)])
+
+
+def body_forces(fx: np.ndarray, fy: np.ndarray, steer: np.ndarray, p: PlanarParams) -> np.ndarray:
+    """Eqs 1-3 with a steer angle per wheel (4WS): [sum Fx, sum Fy] [N] in the body frame and
+    the yaw moment Mz [N m] about the CG of tyre forces ``fx``, ``fy`` (4,) in wheel axes."""
+    c, s = np.cos(steer), np.sin(steer)
+    fxb, fyb = c * fx - s * fy, s * fx + c * fy
+    xy = p.wheel_xy
+    return np.array([fxb.sum(), fyb.sum(), float(np.sum(xy[:, 0] * fyb - xy[:, 1] * fxb))])
+
+
+def wheel_spin_acceleration(drive_torque: np.ndarray, brake_torque: np.ndarray, fx: np.ndarray,
+                            p: PlanarParams) -> np.ndarray:
+    """Eq 4: omega_dot [rad/s^2] (4,) = (T_d - T_b - R F_x) / I_w."""
+    return (np.asarray(drive_torque) - np.asarray(brake_torque) - p.radius * np.asarray(fx)) / p.wheel_inertia

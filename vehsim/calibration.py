@@ -1,0 +1,103 @@
+"""The ECU's calibration data, built from its own vehicle and tyre files (plant side).
+
+A scenario's ``[ecu]`` table says what the ECU was calibrated with::
+
+    [ecu]
+    vehicle = "seed000_ev"     # default: the scenario's vehicle file, as shipped
+    tyre = "ev_225_55R17"      # default: the tyre the ECU's vehicle file names
+    mass_scale = 1.15          # the ECU believes the car 15 % heavier (payload on the body)
+    [ecu.vehicle_set]          # the ECU's own overrides of its vehicle file
+    mass.cg_height = 0.6
+
+The scenario's ``vehicle_set`` changes the truth only, never the ECU: "the ECU believes
+m = 1412 kg while the car carries 1600 kg" is ``vehicle_set.mass.total = 1600`` (with
+``mass.sprung``) and nothing else. The tyre's data-sheet figures (effective rolling radius,
+cornering and slip stiffness at the static loads) are derived here, from the ECU's own
+``.tir`` file and vehicle data, as a supplier's data sheet would give them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vehsim.config import param
+from vehsim.ecu_api import Calibration, TyreData
+from vehsim.errors import ConfigError
+from vehsim.linear import pneumatic_trail
+from vehsim.paths import resolve_tyre
+from vehsim.tyre.magic_formula import (INDEX, MagicFormulaTyre, cornering_stiffness,
+                                       effective_rolling_radius, longitudinal_slip_stiffness)
+from vehsim.vehicle import VehicleSpec, load_vehicle
+
+
+@dataclass(frozen=True, kw_only=True)
+class EcuTable:
+    """``[ecu]``: the ECU's own calibration files (see the module docstring)."""
+
+    vehicle: str | None = param(None, doc="vehicle name or .toml path; default the scenario's")
+    vehicle_set: dict = field(default_factory=dict)
+    tyre: str | None = param(None, doc="tyre name or .tir path; default the ECU vehicle's tyre")
+    mass_scale: float = param(1.0, lo=0.5, hi=2.0,
+                              doc="ECU mass = mass_scale x its vehicle file's; the difference is "
+                                  "payload on the body (sprung mass and body inertias scale with it)")
+
+
+def scaled_mass(vehicle: VehicleSpec, scale: float) -> VehicleSpec:
+    """``vehicle`` with its total mass times ``scale``: the extra mass is payload on the body
+    (sprung mass += (scale - 1) x total), and the inertias scale by ``scale`` (a load
+    distributed like the car's own mass); unsprung masses and the CG position are unchanged."""
+    if scale == 1.0:
+        return vehicle
+    m = vehicle.mass
+    extra = (scale - 1.0) * m.total
+    mass = dataclasses.replace(m, total=m.total + extra, sprung=m.sprung + extra,
+                               yaw_inertia=m.yaw_inertia * scale, roll_inertia=m.roll_inertia * scale,
+                               pitch_inertia=m.pitch_inertia * scale)
+    return dataclasses.replace(vehicle, mass=mass)
+
+
+def tyre_data(tyre: MagicFormulaTyre, vehicle: VehicleSpec) -> TyreData:
+    """The ECU's :class:`TyreData` of ``tyre`` on ``vehicle`` (figures at its static loads)."""
+    loads = vehicle.static_wheel_loads
+    spin = tyre.longvl / tyre.unloaded_radius  # free rolling at the file's reference speed
+    radius = np.array([effective_rolling_radius(tyre.p, fz, spin, 0.0) for fz in loads])
+    params = {key: float(tyre.p[i]) for key, i in INDEX.items()}
+    return TyreData(name=tyre.name, source=str(tyre.source), params=params, side=tyre.side,
+                    unloaded_radius=tyre.unloaded_radius, rolling_radius=radius,
+                    cornering_stiffness=np.asarray(cornering_stiffness(tyre, loads), float),
+                    slip_stiffness=np.asarray(longitudinal_slip_stiffness(tyre, loads), float),
+                    pneumatic_trail=np.asarray(pneumatic_trail(tyre, loads), float))
+
+
+def calibration_of(vehicle: VehicleSpec, tyre: MagicFormulaTyre, sources: dict | None = None) -> Calibration:
+    """Calibration data of ``vehicle`` on ``tyre`` as given (a driver gets the scenario's)."""
+    return Calibration(vehicle=vehicle, tyre=tyre_data(tyre, vehicle),
+                       sources=sources or {"vehicle": vehicle.source, "tyre": str(tyre.source)})
+
+
+def load_calibration(table: EcuTable, scenario_vehicle: str, source, *, relative=lambda p: p) -> Calibration:
+    """The ECU's calibration for a scenario: ``table`` (its ``[ecu]``), the scenario's
+    ``vehicle`` entry (the default ECU vehicle file) and the scenario file ``source`` (for
+    error messages; ``relative`` resolves paths relative to it)."""
+    name = table.vehicle or scenario_vehicle
+    try:
+        vehicle = load_vehicle(relative(name), table.vehicle_set, source)
+    except ConfigError as exc:
+        if exc.field == "vehicle":
+            raise ConfigError(source, "ecu.vehicle", name, exc.allowed) from None
+        raise
+    vehicle = scaled_mass(vehicle, table.mass_scale)
+    tyre_name = table.tyre or vehicle.wheel.tyre
+    path = resolve_tyre(relative(tyre_name) if table.tyre else tyre_name, source,
+                        "ecu.tyre" if table.tyre else "tyre")
+    tyre = MagicFormulaTyre.from_tir(path)
+    sources = {"vehicle": str(vehicle.source), "tyre": str(Path(path))}
+    if table.vehicle_set:
+        sources["vehicle_set"] = repr(table.vehicle_set)
+    if table.mass_scale != 1.0:
+        sources["mass_scale"] = f"{table.mass_scale:g}"
+    return Calibration(vehicle=vehicle, tyre=tyre_data(tyre, vehicle), sources=sources)

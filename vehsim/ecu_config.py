@@ -1,0 +1,243 @@
+"""The ECU stack of a scenario: estimators and controller layers from TOML, resolved at load.
+
+::
+
+    [[estimators]]                 # run in dependency order
+    id = "speed"                   # channel prefix est.speed.*; default: the plug-in name
+    name = "kalman_speed"
+    [[estimators]]
+    id = "slip"
+    name = "wheel_slip"
+    inputs = { vx = "speed.vx" }   # input name -> "<estimator id>.<output>"
+
+    [[controllers]]                # layers, top to bottom; the last produces the command
+    name = "passthrough"
+
+An input left unbound binds to the only estimator with an output of that name; none (for a
+required input) or several are load errors, as are cycles, unknown producers, unit or shape
+mismatches and a controller chain whose types do not fit (the first layer takes the
+driver's demand, each next one what the layer above produces, the last produces an
+ActuatorCommand). Each error names the file and the field. The single ``[estimator]`` and
+``[controller]`` tables of older scenarios load as one-element lists.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from vehsim.config import param
+from vehsim.ecu_api import ActuatorCommand, DriverDemand, Input, Signal
+from vehsim.errors import ConfigError
+from vehsim.plugins import create, plugin_class
+
+_ID = re.compile(r"^[a-z][a-z0-9_]*$")
+
+
+@dataclass(frozen=True, kw_only=True)
+class StageSpec:
+    """One ``[[estimators]]`` or ``[[controllers]]`` entry (also the legacy single tables)."""
+
+    name: str = param(doc="registered plug-in name, or package.module:Class")
+    id: str | None = param(None, doc="channel prefix (est.<id>.*, ctrl.<id>.*); default the name")
+    options: dict = field(default_factory=dict)
+    inputs: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A resolved stage: its plug-in class, options, and input bindings.
+
+    ``bindings``: input name -> (producer id, output name). ``where``: the scenario field
+    of the stage (``estimators[1]``), for messages.
+    """
+
+    kind: str
+    id: str
+    name: str
+    cls: type
+    options: dict
+    bindings: dict[str, tuple[str, str]]
+    where: str
+
+    def create(self, source):
+        return create(self.kind, self.name, self.options, source, f"{self.where}.options")
+
+    @property
+    def inputs(self) -> tuple[Input, ...]:
+        return tuple(getattr(self.cls, "INPUTS", ()))
+
+
+@dataclass(frozen=True)
+class StackSpec:
+    """The scenario's resolved ECU stack: estimators in dependency order, then the layers."""
+
+    estimators: tuple[Stage, ...]
+    controllers: tuple[Stage, ...]
+
+    def describe(self) -> dict:
+        """For metrics.json: each stage's id, plug-in name, options and bindings."""
+        def one(s: Stage) -> dict:
+            return {"id": s.id, "name": s.name, "options": s.options,
+                    "inputs": {k: f"{p}.{o}" for k, (p, o) in s.bindings.items()}}
+        return {"estimators": [one(s) for s in self.estimators],
+                "controllers": [one(s) for s in self.controllers]}
+
+
+def default_id(name: str) -> str:
+    """The id of a stage that gives none: its plug-in name (the class name, snake-cased, for
+    an import path)."""
+    if ":" in name:
+        name = re.sub(r"(?<!^)(?=[A-Z])", "_", name.rsplit(":", 1)[1]).lower()
+    return re.sub(r"[^a-z0-9_]", "_", name.lower())
+
+
+def stage_tables(data_estimators, data_controllers, legacy_estimator, legacy_controller,
+                 source) -> tuple[list[tuple[str, StageSpec]], list[tuple[str, StageSpec]]]:
+    """(field, spec) lists of the scenario's estimators and controllers, legacy tables folded in."""
+    if legacy_estimator is not None and data_estimators:
+        raise ConfigError(source, "estimator", legacy_estimator.name,
+                          "give either [estimator] or [[estimators]], not both")
+    if legacy_controller is not None and data_controllers:
+        raise ConfigError(source, "controller", legacy_controller.name,
+                          "give either [controller] or [[controllers]], not both")
+    est = [(f"estimators[{i}]", s) for i, s in enumerate(data_estimators)]
+    if legacy_estimator is not None and legacy_estimator.name != "none":
+        est = [("estimator", legacy_estimator)]
+    ctl = [(f"controllers[{i}]", s) for i, s in enumerate(data_controllers)]
+    if legacy_controller is not None:
+        ctl = [] if legacy_controller.name == "none" else [("controller", legacy_controller)]
+    elif not data_controllers:
+        ctl = [("controllers[0]", StageSpec(name="passthrough"))]
+    return est, ctl
+
+
+def _outputs(cls) -> dict[str, Signal]:
+    return {s.name: s for s in getattr(cls, "OUTPUTS", ())}
+
+
+def _check_declared(kind: str, cls, where: str, source) -> None:
+    needed = ("OUTPUTS",) if kind == "estimator" else ("ACCEPTS", "PRODUCES")
+    missing = [a for a in needed if not hasattr(cls, a)]
+    if missing:
+        raise ConfigError(source, f"{where}.name", cls.__name__,
+                          f"not a vehsim {kind} plug-in: declare {', '.join(missing)} "
+                          f"(see vehsim.ecu_api)")
+
+
+def _bind(stage_id: str, where: str, declared: tuple[Input, ...], table: dict,
+          producers: dict[str, type], source) -> dict[str, tuple[str, str]]:
+    """Input bindings of one stage: explicit from ``table``, else the only producer."""
+    names = {i.name: i for i in declared}
+    for key in table:
+        if key not in names:
+            raise ConfigError(source, f"{where}.inputs.{key}", table[key],
+                              f"unknown input; this plug-in consumes: {', '.join(names) or 'nothing'}")
+    out = {}
+    for inp in declared:
+        field_name = f"{where}.inputs.{inp.name}"
+        if inp.name in table:
+            ref = table[inp.name]
+            if not isinstance(ref, str) or "." not in ref:
+                raise ConfigError(source, field_name, ref, 'a reference "<estimator id>.<output>"')
+            pid, _, out_name = ref.partition(".")
+            if pid not in producers or pid == stage_id:
+                known = ", ".join(p for p in producers if p != stage_id) or "none"
+                raise ConfigError(source, field_name, ref, f"no estimator with id '{pid}'; estimators: {known}")
+            outputs = _outputs(producers[pid])
+            if out_name not in outputs:
+                raise ConfigError(source, field_name, ref,
+                                  f"estimator '{pid}' has no output '{out_name}'; it publishes: "
+                                  f"{', '.join(outputs) or 'nothing'}")
+        else:
+            cands = [pid for pid, cls in producers.items() if pid != stage_id and inp.name in _outputs(cls)]
+            if not cands:
+                if inp.optional:
+                    continue
+                raise ConfigError(source, field_name, None,
+                                  f"missing input '{inp.name}' [{inp.unit}]: no estimator publishes it; "
+                                  f"add one, or bind it as \"<estimator id>.<output>\"")
+            if len(cands) > 1:
+                raise ConfigError(source, field_name, None,
+                                  f"input '{inp.name}' is published by {', '.join(cands)}: bind one "
+                                  f"as \"<estimator id>.{inp.name}\"")
+            pid, out_name = cands[0], inp.name
+        sig = _outputs(producers[pid])[out_name]
+        if sig.per_wheel != inp.per_wheel or sig.unit != inp.unit:
+            shape = lambda s: f"{'per-wheel ' if s.per_wheel else ''}[{s.unit}]"
+            raise ConfigError(source, field_name, f"{pid}.{out_name}",
+                              f"'{pid}.{out_name}' is {shape(sig)}, this input needs {shape(inp)}")
+        out[inp.name] = (pid, out_name)
+    return out
+
+
+def _dependency_order(stages: list[Stage], source) -> list[Stage]:
+    """Estimators sorted so that every producer runs before its consumers (stable)."""
+    by_id = {s.id: s for s in stages}
+    done: list[Stage] = []
+    state: dict[str, int] = {}      # 1: on the current path, 2: placed
+
+    def visit(s: Stage, path: list[str]) -> None:
+        if state.get(s.id) == 2:
+            return
+        if state.get(s.id) == 1:
+            cycle = " -> ".join(path[path.index(s.id):] + [s.id])
+            raise ConfigError(source, f"{s.where}.inputs", cycle, "estimator inputs form a cycle")
+        state[s.id] = 1
+        for pid, _ in s.bindings.values():
+            visit(by_id[pid], path + [s.id])
+        state[s.id] = 2
+        done.append(s)
+
+    for s in stages:
+        visit(s, [])
+    return done
+
+
+def _check_chain(layers: list[Stage], source) -> None:
+    upstream: type = DriverDemand
+    for s in layers:
+        accepts = tuple(s.cls.ACCEPTS)
+        if not any(issubclass(upstream, a) for a in accepts):
+            raise ConfigError(source, f"{s.where}.name", s.name,
+                              f"takes {' or '.join(a.__name__ for a in accepts)}, but the layer above "
+                              f"produces {upstream.__name__} (order: driver -> upper controllers -> "
+                              f"allocation -> command layers)")
+        upstream = s.cls.PRODUCES
+    if layers and not issubclass(upstream, ActuatorCommand):
+        s = layers[-1]
+        raise ConfigError(source, f"{s.where}.name", s.name,
+                          f"the last controller layer must produce an ActuatorCommand, not "
+                          f"{upstream.__name__}: add an allocation layer")
+
+
+def resolve_stack(estimators: list[tuple[str, StageSpec]], controllers: list[tuple[str, StageSpec]],
+                  source) -> StackSpec:
+    """Resolve and check the stack (plug-ins, ids, bindings, order, chain types)."""
+    seen: dict[str, str] = {}
+    classes = []
+    for kind, entries in (("estimator", estimators), ("controller", controllers)):
+        for where, spec in entries:
+            sid = spec.id if spec.id is not None else default_id(spec.name)
+            if not _ID.match(sid):
+                raise ConfigError(source, f"{where}.id", sid,
+                                  "lower-case letters, digits and _, starting with a letter")
+            if sid in seen:
+                raise ConfigError(source, f"{where}.id", sid, f"already the id of {seen[sid]}")
+            seen[sid] = where
+            cls = plugin_class(kind, spec.name, source, f"{where}.name")
+            _check_declared(kind, cls, where, source)
+            classes.append((kind, where, spec, sid, cls))
+    producers = {sid: cls for kind, _, _, sid, cls in classes if kind == "estimator"}
+    stages = {"estimator": [], "controller": []}
+    for kind, where, spec, sid, cls in classes:
+        bindings = _bind(sid, where, tuple(getattr(cls, "INPUTS", ())), spec.inputs, producers, source)
+        stages[kind].append(Stage(kind, sid, spec.name, cls, dict(spec.options), bindings, where))
+    _check_chain(stages["controller"], source)
+    return StackSpec(tuple(_dependency_order(stages["estimator"], source)), tuple(stages["controller"]))
+
+
+def validate_options(stack: StackSpec, source) -> None:
+    """Build every plug-in once: bad options fail at load, naming the field."""
+    for s in stack.estimators + stack.controllers:
+        s.create(source)

@@ -1,0 +1,251 @@
+"""The ECU stack at run time: driver -> estimators (dependency order) -> controller layers.
+
+On an ECU tick (a step where some plug-in is due) :meth:`EcuStack.tick` runs, in order, the
+driver, each due estimator (writing its outputs to the estimate bus its consumers read), and
+each due controller layer (each gets the latest output of the layer above, the first the
+driver's demand); when the last layer ran, the new :class:`ActuatorCommand` is returned for
+the actuators. Everything a plug-in returns is recorded when it updates and held in between
+(``driver.*``, ``est.<id>.*``, ``ctrl.<id>.*``, ``cmd.*``), with each ECU plug-in's compute
+time per update (``ecu.<id>.compute_us``, wall clock: the one kind of channel that differs
+between two runs of the same scenario).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from vehsim.ecu_api import (ActuatorCommand, DriverDemand, Inputs, PluginContext,
+                            SensorFrame, Signal)
+
+COMPUTE_CHANNEL = "compute_us"
+
+
+class PluginError(RuntimeError):
+    """A plug-in raised, or returned something other than it declared."""
+
+
+class SignalLog:
+    """A plug-in's recorded rows: written when it updates, held between updates.
+
+    Preallocated for ``capacity`` updates (the run's length over the plug-in's period), so
+    recording costs one row copy per update.
+    """
+
+    def __init__(self, prefix: str, names: tuple[str, ...], capacity: int):
+        self.prefix, self.names = prefix, names
+        self._rows = np.full((max(capacity, 1), len(names)), math.nan)
+        self._steps = np.zeros(max(capacity, 1), dtype=np.int64)
+        self.count = 0
+
+    @property
+    def row(self) -> np.ndarray:
+        """The row of the next update, to be filled in place before :meth:`commit`."""
+        return self._rows[self.count]
+
+    def commit(self, step: int) -> None:
+        self._steps[self.count] = step
+        self.count += 1
+
+    def add(self, step: int, values: np.ndarray) -> None:
+        self._rows[self.count] = values
+        self.commit(step)
+
+    def columns(self, n: int) -> dict[str, np.ndarray]:
+        """Each channel for steps 0..n-1 (zero-order hold; NaN before the first update)."""
+        if not self.names or n == 0 or self.count == 0:
+            return {}
+        pos = np.searchsorted(self._steps[:self.count], np.arange(n), side="right") - 1
+        rows = self._rows[np.maximum(pos, 0)]
+        rows[pos < 0] = math.nan
+        return {f"{self.prefix}.{name}": rows[:, j].copy() for j, name in enumerate(self.names)}
+
+
+def _layout(signals: tuple[Signal, ...]) -> tuple[tuple[str, ...], list[tuple[str, int, bool]]]:
+    """Channel names and (signal, first column, per_wheel) of a declared signal list."""
+    names: list[str] = []
+    slots = []
+    for s in signals:
+        slots.append((s.name, len(names), s.per_wheel))
+        names += s.channel_names()
+    return tuple(names), slots
+
+
+def _fill(row: np.ndarray, values, slots, who: str) -> None:
+    """Write a plug-in's returned mapping into ``row`` by its declared layout."""
+    try:
+        if len(values) != len(slots):
+            extra = sorted(set(values) - {n for n, _, _ in slots})
+            raise PluginError(f"{who} returned undeclared values {extra} (declare them as OUTPUTS "
+                              f"or SIGNALS)" if extra else f"{who} did not return all its declared values")
+        for name, j, per_wheel in slots:
+            if per_wheel:
+                row[j:j + 4] = values[name]
+            else:
+                row[j] = values[name]
+    except KeyError as exc:
+        raise PluginError(f"{who} did not return {exc} (declared in its OUTPUTS or SIGNALS)") from None
+    except (TypeError, ValueError) as exc:
+        raise PluginError(f"{who} returned a value of the wrong shape or type: {exc}") from None
+
+
+@dataclass
+class _Unit:
+    """One ECU plug-in in the stack with its recording and timing."""
+
+    id: str
+    plugin: object
+    every: int
+    log: SignalLog
+    slots: list
+    timing: SignalLog
+    inputs: Inputs
+    label: str
+
+
+def _every(rate_hz: float, dt: float) -> int:
+    return max(int(round(1.0 / (rate_hz * dt))), 1)
+
+
+class EcuStack:
+    """The driver and the scenario's ECU stack, instantiated fresh for one run."""
+
+    def __init__(self, scenario, dt: float, n_steps: int):
+        stack = scenario.stack
+        self.dt = dt
+        self.driver = scenario.plugin("driver")
+        self.driver_every = _every(self.driver.rate_hz, dt)
+        self.driver_log = SignalLog("driver", DriverDemand.CHANNELS, n_steps // self.driver_every + 1)
+        track, seed = scenario.track(), scenario.file.seed
+        self.driver.reset(PluginContext(scenario.driver_calibration, self.driver_every * dt, seed,
+                                        track, "driver"))
+        # The estimate bus: every estimator output in one vector, read by consumers' Inputs.
+        where, size = {}, 0
+        for stage in stack.estimators:
+            for s in stage.cls.OUTPUTS:
+                where[(stage.id, s.name)] = slice(size, size + 4) if s.per_wheel else size
+                size += s.size
+        self.bus = np.full(size, math.nan)
+        #: unit of every ECU-side channel this stack records (the channel contract's plug-in part)
+        self.units: dict[str, str] = {f"driver.{n}": u for n, u in zip(DriverDemand.CHANNELS, DriverDemand.UNITS)}
+        self.units |= {f"cmd.{n}": u for n, u in zip(ActuatorCommand.CHANNELS, ActuatorCommand.UNITS)}
+        self.estimators: list[tuple[_Unit, list[tuple[int | slice, int, bool]]]] = []
+        self.layers: list[_Unit] = []
+        self._outputs: list[object] = []
+        for stage in stack.estimators + stack.controllers:
+            plugin = stage.create(scenario.source)
+            every = _every(plugin.rate_hz, dt)
+            inputs = Inputs(self.bus, {name: where[ref] for name, ref in stage.bindings.items()})
+            signals = tuple(getattr(plugin, "OUTPUTS", ())) + tuple(getattr(plugin, "SIGNALS", ()))
+            last = stage is (stack.controllers[-1] if stack.controllers else None)
+            if stage.kind == "controller" and not last:
+                produced = stage.cls.PRODUCES
+                signals = tuple(Signal(n, u, f"output ({produced.__name__})")
+                                for n, u in zip(produced.CHANNELS, produced.UNITS)) + signals
+            prefix = ("est." if stage.kind == "estimator" else "ctrl.") + stage.id
+            names, slots = _layout(signals)
+            self.units |= {f"{prefix}.{c}": sig.unit for sig in signals for c in sig.channel_names()}
+            self.units[f"ecu.{stage.id}.{COMPUTE_CHANNEL}"] = "us"
+            capacity = n_steps // every + 1
+            unit = _Unit(stage.id, plugin, every, SignalLog(prefix, names, capacity), slots,
+                         SignalLog(f"ecu.{stage.id}", (COMPUTE_CHANNEL,), capacity), inputs,
+                         f"{stage.kind} '{stage.id}' ({stage.name})")
+            plugin.reset(PluginContext(scenario.calibration, every * dt, seed, track, stage.id))
+            if stage.kind == "estimator":
+                bus_slots = [(where[(stage.id, s.name)], j, s.per_wheel)
+                             for s, (_, j, _) in zip(stage.cls.OUTPUTS, slots)]
+                self.estimators.append((unit, bus_slots))
+            else:
+                self.layers.append(unit)
+                self._outputs.append(None)
+        self.cmd_log = SignalLog("cmd", ActuatorCommand.CHANNELS,
+                                 n_steps // self.layers[-1].every + 1 if self.layers else 1)
+        everies = [self.driver_every] + [u.every for u, _ in self.estimators] + [u.every for u in self.layers]
+        self.tick_every = math.gcd(*everies)
+        self.demand = DriverDemand()
+        self.command = ActuatorCommand()
+
+    def tick(self, k: int, frame: SensorFrame) -> ActuatorCommand | None:
+        """Run every plug-in due at step ``k``; the new command if the last layer ran."""
+        t = k * self.dt
+        if k % self.driver_every == 0:
+            self.demand = self.driver.update(t, frame)
+            self.driver_log.add(k, self.demand.channels()[1])
+        for unit, bus_slots in self.estimators:
+            if k % unit.every:
+                continue
+            values = self._call(unit, k, unit.plugin.update, t, frame, unit.inputs, self.command)
+            row = unit.log.row
+            _fill(row, values, unit.slots, unit.label)
+            for where, j, per_wheel in bus_slots:
+                self.bus[where] = row[j:j + 4] if per_wheel else row[j]
+            unit.log.commit(k)
+        new_command = None
+        upstream = self.demand
+        for i, unit in enumerate(self.layers):
+            if k % unit.every == 0:
+                result = self._call(unit, k, unit.plugin.update, t, frame, unit.inputs, upstream,
+                                    self.demand)
+                output = self._layer_result(unit, result, i == len(self.layers) - 1, k)
+                self._outputs[i] = output
+                if i == len(self.layers) - 1:
+                    new_command = output
+            upstream = self._outputs[i]
+        if new_command is not None:
+            self.command = new_command
+            self.cmd_log.add(k, new_command.channels()[1])
+        return new_command
+
+    @staticmethod
+    def _call(unit: _Unit, k: int, update, *args):
+        """``update(*args)``, timed; any exception becomes a PluginError naming the plug-in."""
+        t0 = time.perf_counter_ns()
+        try:
+            result = update(*args)
+        except Exception as exc:
+            raise PluginError(f"{type(exc).__name__} in {unit.label}: {exc}") from exc
+        unit.timing.row[0] = (time.perf_counter_ns() - t0) * 1e-3
+        unit.timing.commit(k)
+        return result
+
+    def _layer_result(self, unit: _Unit, result, last: bool, k: int):
+        """Check a layer's (output, log), record both (the last layer's output is cmd.*)."""
+        try:
+            output, log = result
+        except (TypeError, ValueError):
+            raise PluginError(f"{unit.label} must return (output, internal log), got "
+                              f"{type(result).__name__}") from None
+        produces = type(unit.plugin).PRODUCES
+        if not isinstance(output, produces):
+            raise PluginError(f"{unit.label} returned {type(output).__name__}, declared {produces.__name__}")
+        row = unit.log.row
+        if last:
+            _fill(row, log, unit.slots, unit.label)
+        else:
+            n_out = len(produces.CHANNELS)
+            row[:n_out] = output.channels()[1]
+            _fill(row[n_out:], log, [(n, j - n_out, w) for n, j, w in unit.slots[n_out:]], unit.label)
+        unit.log.commit(k)
+        return output
+
+    def columns(self, n: int) -> dict[str, np.ndarray]:
+        out = self.driver_log.columns(n)
+        for unit in [u for u, _ in self.estimators] + self.layers:
+            out |= unit.log.columns(n)
+        out |= self.cmd_log.columns(n)
+        for unit in [u for u, _ in self.estimators] + self.layers:
+            out |= unit.timing.columns(n)
+        return out
+
+    def timing(self) -> dict[str, dict]:
+        """Per ECU plug-in: rate, updates, mean and max compute time per update [us]."""
+        out = {}
+        for unit in [u for u, _ in self.estimators] + self.layers:
+            us = unit.timing._rows[:unit.timing.count, 0]
+            out[unit.id] = {"rate_hz": 1.0 / (unit.every * self.dt), "updates": int(us.size),
+                            "compute_us_mean": float(us.mean()) if us.size else math.nan,
+                            "compute_us_max": float(us.max()) if us.size else math.nan}
+        return out
