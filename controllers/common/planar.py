@@ -66,10 +66,10 @@ def pitch_gradient(cal: Calibration) -> float:
 
 def longitudinal_acceleration(specific_force_x: float, pitch_grad: float) -> float:
     """a_x [m/s^2] from the accelerometer's specific force f_x [m/s^2] of a pitching body:
-    f_x = a_x - g sin(theta), theta = pitch_grad a_x (small angles), so
-    a_x = f_x / (1 + g pitch_grad). Without it a launch at 0.4 g reads about 4 % too high,
+    f_x = a_x - g sin(theta) (theta + nose down), theta = pitch_grad a_x (small angles), so
+    a_x = f_x / (1 - g pitch_grad). Without it 0.8 g of braking reads about 4 % too high,
     an error that integrates to metres per second."""
-    return specific_force_x / (1.0 + GRAVITY * pitch_grad)
+    return specific_force_x / (1.0 - GRAVITY * pitch_grad)
 
 
 def wheel_loads(ax: float, ay: float, p: PlanarParams) -> np.ndarray:

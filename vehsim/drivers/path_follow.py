@@ -1,122 +1,18 @@
-"""Test drivers (plant side): open-loop profiles, a path follower and a trace replay, each
-with the same PI speed hold.
-
-All drivers read the speedometer (mean wheel speed times the nominal rolling radius), not the
-true speed, like a human test driver or a robot driver holding speed. Steering is the
-steering-wheel angle [rad] in :class:`DriverDemand`; the controller maps it to road-wheel angles.
-
-- ``open_loop`` (:class:`OpenLoopDriver`): steering, torque and brake from
-  :class:`~vehsim.profiles.Profile` s (constant, step, ramp, sine, sine_dwell).
-- ``path_follow`` (:class:`PathFollowDriver`): closed-loop single-point preview on the
-  scenario's reference path (``PluginContext.track.path``), from GNSS fixes plus dead reckoning.
-- ``replay`` (:class:`ReplayDriver`): steering (and optionally torque and brake) from a
-  recorded trace, a CSV file or a run's ``timeseries.parquet``.
-"""
+"""The closed-loop path-following test driver: single-point preview or feedforward-feedback
+steering on the course's reference path, from GNSS fixes and dead reckoning."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from vehsim.config import from_mapping, param
-from vehsim.errors import ConfigError
+from vehsim.drivers.speed_hold import SpeedHold, SpeedHoldOptions
 from vehsim.ecu_api import DriverDemand, PluginContext, SensorFrame
-from vehsim.profiles import Profile, profile_value
 from vehsim.vehicle import GRAVITY
 
-
-# --- the shared PI speed hold -----------------------------------------------------------------
-
-@dataclass(frozen=True, kw_only=True)
-class SpeedHoldOptions:
-    """Options every driver shares: its rate and the PI speed hold."""
-
-    rate_hz: float = param(100.0, unit="Hz", lo=1.0, hi=10000.0)
-    speed_kph: float | None = param(None, unit="km/h", lo=0.0, hi=400.0,
-                                    doc="PI speed hold target; omitted = no speed hold")
-    speed_hold_until: float = param(math.inf, unit="s", lo=0.0, doc="release the speed hold at this time")
-    speed_ramp_kph_s: float = param(0.0, unit="km/h/s", lo=-50.0, hi=50.0,
-                                    doc="target speed changes at this rate from speed_ramp_start "
-                                        "(a slowly increasing speed, e.g. ISO 4138)")
-    speed_ramp_start: float = param(0.0, unit="s", lo=0.0)
-    kp: float = param(400.0, unit="N m/(m/s)", lo=0.0, doc="PI proportional gain on speed error")
-    ki: float = param(150.0, unit="N m/(m s^-1 s)", lo=0.0, doc="PI integral gain")
-    max_torque: float = param(4000.0, unit="N m", lo=0.0, doc="PI output limit (total)")
-
-
-def speedometer(sensors: SensorFrame, radius: float) -> float:
-    """Displayed speed [m/s]: mean measured wheel speed times the nominal rolling radius."""
-    return 0.25 * float(sensors.wheel_speed.sum()) * radius
-
-
-class SpeedHold:
-    """PI speed hold on the speedometer with anti-windup (conditional integration)."""
-
-    def __init__(self, options: SpeedHoldOptions):
-        self.options = options
-        self._integral = 0.0
-        self._radius = 0.3
-        self._period = 1.0 / options.rate_hz
-
-    def reset(self, ctx: PluginContext) -> None:
-        self._integral = 0.0
-        self._radius = ctx.vehicle.wheel.rolling_radius
-        self._period = ctx.period
-
-    def speed(self, sensors: SensorFrame) -> float:
-        return speedometer(sensors, self._radius)
-
-    def torque(self, t: float, sensors: SensorFrame) -> float:
-        """Total wheel torque [N m] of the hold at ``t`` (0 without a target or once released)."""
-        o = self.options
-        if o.speed_kph is None or t >= o.speed_hold_until:
-            return 0.0
-        target = o.speed_kph + o.speed_ramp_kph_s * max(t - o.speed_ramp_start, 0.0)
-        error = max(target, 0.0) / 3.6 - self.speed(sensors)
-        u = o.kp * error + o.ki * self._integral
-        # Anti-windup: integrate only while the output is not saturated.
-        if abs(u) < o.max_torque:
-            self._integral += error * self._period
-        return max(min(u, o.max_torque), -o.max_torque)
-
-
-# --- open loop ---------------------------------------------------------------------------------
-
-@dataclass(frozen=True, kw_only=True)
-class OpenLoopOptions(SpeedHoldOptions):
-    steer: Profile = Profile()            # steering-wheel angle [deg]
-    torque: Profile = Profile()           # total wheel torque [N m], added to the PI output
-    brake: Profile = Profile()            # brake pressure [bar]
-
-
-class OpenLoopDriver:
-    """Steering-wheel angle, torque and brake from profiles; optional PI speed hold."""
-
-    Options = OpenLoopOptions
-
-    def __init__(self, options: OpenLoopOptions = OpenLoopOptions()):
-        self.options = options
-        self.rate_hz = options.rate_hz
-        self._hold = SpeedHold(options)
-
-    @classmethod
-    def from_options(cls, options: dict, source=None, where="driver.options") -> "OpenLoopDriver":
-        return cls(from_mapping(OpenLoopOptions, options, source, where))
-
-    def reset(self, ctx: PluginContext) -> None:
-        self._hold.reset(ctx)
-
-    def update(self, t: float, sensors: SensorFrame) -> DriverDemand:
-        o = self.options
-        torque = profile_value(o.torque, t) + self._hold.torque(t, sensors)
-        return DriverDemand(steering_wheel_angle=math.radians(profile_value(o.steer, t)),
-                            torque=torque, brake_pressure=max(profile_value(o.brake, t), 0.0))
-
-
-# --- rate- and angle-limited steering output -----------------------------------------------------
 
 class _SteeringLimiter:
     """Limits a steering-wheel angle demand [rad] to +-max_angle and +-max_rate per period."""
@@ -131,8 +27,6 @@ class _SteeringLimiter:
         self.value = min(max(v, -self.max_angle), self.max_angle)
         return self.value
 
-
-# --- closed-loop path follower ---------------------------------------------------------------
 
 @dataclass(frozen=True, kw_only=True)
 class PathFollowOptions(SpeedHoldOptions):
@@ -355,101 +249,3 @@ class PathFollowDriver:
         self._filtered += a * (delta * self._ratio - self._filtered)
         swa = self._limit(self._filtered)
         return DriverDemand(steering_wheel_angle=swa, torque=torque, brake_pressure=0.0)
-
-
-# --- replay of a recorded trace ----------------------------------------------------------------
-
-@dataclass(frozen=True, kw_only=True)
-class ReplayOptions(SpeedHoldOptions):
-    file: str = param(doc="CSV (t, steering_wheel_angle_deg[, torque, brake_pressure]) or a "
-                          "run's timeseries.parquet (t, driver.steering_wheel_angle, ...)")
-    time_offset: float = param(0.0, unit="s", doc="trace time = t - time_offset")
-    scale: float = param(1.0, lo=-10.0, hi=10.0, doc="factor on the steering trace")
-    replay_torque: bool = param(False, doc="add the trace's torque to the PI output")
-    replay_brake: bool = param(False, doc="apply the trace's brake pressure")
-
-
-def _load_trace(path: Path, source, where: str) -> dict[str, np.ndarray]:
-    """Trace columns in SI (t [s], swa [rad], torque [N m], brake [bar])."""
-    if not path.is_file():
-        raise ConfigError(source, f"{where}.file", str(path), "trace file not found")
-    out: dict[str, np.ndarray] = {}
-    if path.suffix.lower() == ".parquet":
-        import pyarrow.parquet as pq
-        table = pq.read_table(path)
-        cols = set(table.column_names)
-        if not {"t", "driver.steering_wheel_angle"} <= cols:
-            raise ConfigError(source, f"{where}.file", str(path),
-                              "a Parquet trace needs columns t and driver.steering_wheel_angle")
-        out["t"] = table.column("t").to_numpy()
-        out["swa"] = table.column("driver.steering_wheel_angle").to_numpy()
-        for key, col in (("torque", "driver.torque"), ("brake", "driver.brake_pressure")):
-            if col in cols:
-                out[key] = table.column(col).to_numpy()
-    else:
-        try:
-            data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
-        except ValueError as exc:
-            raise ConfigError(source, f"{where}.file", str(path), f"unreadable CSV: {exc}") from None
-        names = data.dtype.names or ()
-        if "t" not in names or "steering_wheel_angle_deg" not in names:
-            raise ConfigError(source, f"{where}.file", str(path),
-                              "a CSV trace needs a header with columns t, steering_wheel_angle_deg "
-                              "(optional: torque [N m], brake_pressure [bar])")
-        data = np.atleast_1d(data)
-        out["t"] = np.asarray(data["t"], float)
-        out["swa"] = np.radians(np.asarray(data["steering_wheel_angle_deg"], float))
-        for key, col in (("torque", "torque"), ("brake", "brake_pressure")):
-            if col in names:
-                out[key] = np.asarray(data[col], float)
-    t = out["t"]
-    ok = np.isfinite(t) & np.isfinite(out["swa"])
-    out = {k: v[ok] for k, v in out.items()}
-    if out["t"].size < 2 or np.any(np.diff(out["t"]) <= 0):
-        raise ConfigError(source, f"{where}.file", str(path),
-                          "the trace needs at least 2 rows with strictly increasing t")
-    return out
-
-
-class ReplayDriver:
-    """Steering-wheel angle (and optionally torque and brake) replayed from a recorded trace,
-    linearly interpolated, held at the first and last values outside the trace; PI speed hold.
-
-    A relative ``file`` is taken relative to the scenario file, then to the working directory.
-    """
-
-    Options = ReplayOptions
-
-    def __init__(self, options: ReplayOptions, trace: dict[str, np.ndarray]):
-        self.options = options
-        self.rate_hz = options.rate_hz
-        self._hold = SpeedHold(options)
-        self._trace = trace
-        for key, flag in (("torque", options.replay_torque), ("brake", options.replay_brake)):
-            if flag and key not in trace:
-                raise ConfigError(None, f"driver.options.replay_{key}", True,
-                                  f"the trace {options.file} has no {key} column")
-
-    @classmethod
-    def from_options(cls, options: dict, source=None, where="driver.options") -> "ReplayDriver":
-        o = from_mapping(ReplayOptions, options, source, where)
-        path = Path(o.file)
-        if not path.is_absolute() and source is not None and (Path(source).parent / path).exists():
-            path = Path(source).parent / path
-        return cls(o, _load_trace(path, source, where))
-
-    def reset(self, ctx: PluginContext) -> None:
-        self._hold.reset(ctx)
-
-    def _at(self, key: str, t: float) -> float:
-        tr = self._trace
-        return float(np.interp(t - self.options.time_offset, tr["t"], tr[key]))
-
-    def update(self, t: float, sensors: SensorFrame) -> DriverDemand:
-        o = self.options
-        torque = self._hold.torque(t, sensors)
-        if o.replay_torque:
-            torque += self._at("torque", t)
-        brake = max(self._at("brake", t), 0.0) if o.replay_brake else 0.0
-        return DriverDemand(steering_wheel_angle=o.scale * self._at("swa", t), torque=torque,
-                            brake_pressure=brake)

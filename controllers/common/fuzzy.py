@@ -1,0 +1,120 @@
+"""Zero-order Sugeno fuzzy systems of two inputs: built with simpful, evaluated from a rule surface.
+
+A system is data (:class:`SugenoDesign`): each input is a Ruspini partition of three terms
+over breakpoints p1 < p2 < p3 (memberships sum to 1 everywhere)::
+
+    low  = trapezoid(0, 0, p1, p2)    mid = triangle(p1, p2, p3)    high = trapezoid(p2, p3, inf)
+
+the output terms are crisp values, and the rules are simpful rule strings. Inference (AND =
+min, OR = max, weighted-average defuzzification) is simpful's ``Sugeno_inference``; at about
+0.4 ms a call on this project's CI machine that is too slow for several calls per 100 Hz tick,
+so :class:`RuleSurface` tabulates the system once on a grid that contains every breakpoint
+(``per_segment`` points between neighbours) and interpolates bilinearly (a few us for four
+wheels at once). The surface is exact at the grid points and tested against simpful between
+them; outside the grid the inputs are clamped (every partition is flat beyond p3).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Partition:
+    """An input of three terms (``terms``: low, mid, high names) over ``breakpoints``
+    (p1 < p2 < p3), in the input's unit, on the universe [0, ``top``]."""
+
+    name: str
+    terms: tuple[str, str, str]
+    breakpoints: tuple[float, float, float]
+    top: float
+
+    def __post_init__(self):
+        p1, p2, p3 = self.breakpoints
+        if not 0.0 <= p1 < p2 < p3 < self.top:
+            raise ValueError(f"{self.name}: breakpoints must satisfy 0 <= p1 < p2 < p3 < {self.top}, "
+                             f"got {self.breakpoints}")
+
+    def memberships(self, x: float) -> tuple[float, float, float]:
+        """Grades of the three terms at ``x`` (they sum to 1)."""
+        p1, p2, p3 = self.breakpoints
+        low = 1.0 if x <= p1 else max(0.0, (p2 - x) / (p2 - p1))
+        high = 1.0 if x >= p3 else max(0.0, (x - p2) / (p3 - p2))
+        return low, 1.0 - low - high, high
+
+    def grid(self, per_segment: int) -> np.ndarray:
+        """Grid points: 0, the breakpoints and ``per_segment`` - 1 points between neighbours."""
+        knots = [0.0, *self.breakpoints] if self.breakpoints[0] > 0.0 else list(self.breakpoints)
+        pts = [np.linspace(a, b, per_segment + 1)[:-1] for a, b in zip(knots[:-1], knots[1:])]
+        return np.concatenate(pts + [np.array([knots[-1]])])
+
+
+@dataclass(frozen=True)
+class SugenoDesign:
+    """A two-input zero-order Sugeno system: inputs, output name, crisp output terms
+    (name -> value) and simpful rule strings."""
+
+    inputs: tuple[Partition, Partition]
+    output: str
+    values: tuple[tuple[str, float], ...]
+    rules: tuple[str, ...]
+
+
+def simpful_system(design: SugenoDesign):
+    """The design as a simpful FuzzySystem (the reference inference)."""
+    from simpful import FuzzySet, FuzzySystem, LinguisticVariable, Trapezoidal_MF, Triangular_MF
+
+    fs = FuzzySystem(show_banner=False)
+    for part in design.inputs:
+        p1, p2, p3 = part.breakpoints
+        lo, mid, hi = part.terms
+        sets = [FuzzySet(function=Trapezoidal_MF(0.0, 0.0, p1, p2), term=lo),
+                FuzzySet(function=Triangular_MF(p1, p2, p3), term=mid),
+                FuzzySet(function=Trapezoidal_MF(p2, p3, part.top, part.top), term=hi)]
+        fs.add_linguistic_variable(part.name, LinguisticVariable(sets, universe_of_discourse=[0.0, part.top]))
+    for term, value in design.values:
+        fs.set_crisp_output_value(term, value)
+    fs.add_rules(list(design.rules))
+    return fs
+
+
+def infer(fs, design: SugenoDesign, x: float, y: float) -> float:
+    """One simpful inference of ``fs`` (built from ``design``) at inputs (x, y)."""
+    a, b = design.inputs
+    fs.set_variable(a.name, min(max(x, 0.0), a.top))
+    fs.set_variable(b.name, min(max(y, 0.0), b.top))
+    return float(fs.Sugeno_inference([design.output], ignore_warnings=True)[design.output])
+
+
+class RuleSurface:
+    """The output of a :class:`SugenoDesign` tabulated on a grid, interpolated bilinearly."""
+
+    def __init__(self, design: SugenoDesign, per_segment: int = 6):
+        self.design = design
+        self.x, self.y = (p.grid(per_segment) for p in design.inputs)
+        self.z = _tabulate(design, per_segment)
+
+    def __call__(self, x, y) -> np.ndarray:
+        """The output at inputs ``x``, ``y`` (arrays broadcast together), clamped to the grid."""
+        gx, gy, z = self.x, self.y, self.z
+        x = np.clip(np.asarray(x, dtype=float), gx[0], gx[-1])
+        y = np.clip(np.asarray(y, dtype=float), gy[0], gy[-1])
+        i = np.clip(np.searchsorted(gx, x, side="right") - 1, 0, gx.size - 2)
+        j = np.clip(np.searchsorted(gy, y, side="right") - 1, 0, gy.size - 2)
+        u = (x - gx[i]) / (gx[i + 1] - gx[i])
+        v = (y - gy[j]) / (gy[j + 1] - gy[j])
+        return ((1 - u) * (1 - v) * z[i, j] + u * (1 - v) * z[i + 1, j]
+                + (1 - u) * v * z[i, j + 1] + u * v * z[i + 1, j + 1])
+
+
+@functools.lru_cache(maxsize=16)
+def _tabulate(design: SugenoDesign, per_segment: int) -> np.ndarray:
+    """simpful's output on the grid (cached: a design is tabulated once per process)."""
+    fs = simpful_system(design)
+    gx, gy = (p.grid(per_segment) for p in design.inputs)
+    z = np.array([[infer(fs, design, x, y) for y in gy] for x in gx])
+    z.flags.writeable = False
+    return z

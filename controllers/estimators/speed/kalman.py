@@ -1,0 +1,192 @@
+"""Vehicle speed by an extended Kalman filter on wheel speeds and ax, with the tyre radius as an
+estimated parameter (seed 002 section 2.5.1: the Kalman filter of Gustafsson et al. 2001 is
++-0.25 m/s with a fixed radius, +-0.05 m/s with the radius estimated).
+
+State x = [v, b, s]: the CG forward speed [m/s], the accelerometer offset [m/s^2] (sensor
+bias plus the grade) and the radius scale [-] (true radii = s x the calibration's).
+Process, over the period T with the measured, pitch-compensated acceleration a_m::
+
+    v+ = v + T (a_m - b),   b+ = b,   s+ = s           Q = diag(q_a^2 T^2, q_b^2 T, q_s^2 T)
+
+Measurement of wheel i (its speed omega_i [rad/s])::
+
+    omega_i = v_g,i(v) (1 + kappa_i) / (s R_i)
+    v_g,i   = (v - r y_i) cos(delta_i) + r x_i sin(delta_i)     (wheel ground speed, vy ~ 0)
+    kappa_i = the slip its motor and brake torques imply in the tyre's linear range
+              (``measurements.expected_slip``, option ``slip_model``; 0 without)
+    var_i   = sigma_w^2 + ((sigma_k + e_k |kappa_i|) omega_i)^2
+
+The slip model underestimates the slip as the tyre nears its friction limit (on dry asphalt
+at 0.8 g: 0.034 against 0.042), hence its relative error e_k in the wheels' noise.
+
+A wheel whose normalised innovation exceeds ``gate`` (it spins or locks beyond what its
+torque explains) is left out of that update; the others update jointly (filterpy's
+ExtendedKalmanFilter with the accepted rows). With every wheel out the filter integrates
+the accelerometer. The radius learns only while every wheel rolls almost freely (small
+|ax| and torque-implied slip): otherwise it is a consider parameter (Schmidt), whose
+variance joins the wheels' noise. From wheels and ax alone it is observable only while the
+speed changes; with GNSS (``use_gnss``, when the sensor suite has it) it is observable at
+any speed: the GNSS ground speed is a direct measurement of v (latency bridged with ax).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from controllers.estimators.speed.measurements import (WheelModel, body_acceleration, cg_speeds,
+                                                       expected_slip)
+from vehsim.ecu_api import PluginContext, RateOptions, Signal, param
+
+V, B, S = 0, 1, 2   # state slices: speed, accelerometer offset, radius scale
+
+
+@dataclass(frozen=True, kw_only=True)
+class KalmanSpeedOptions(RateOptions):
+    accel_noise: float = param(0.1, unit="m/s^2", lo=1e-4, hi=10.0,
+                               doc="q_a: std of the integrated acceleration (sensor noise and "
+                                   "what the model leaves out: vy r, pitch, road)")
+    offset_walk: float = param(0.002, unit="m/s^2/sqrt(s)", lo=0.0, hi=1.0, doc="q_b: offset random walk")
+    radius_walk: float = param(2e-4, unit="1/sqrt(s)", lo=0.0, hi=0.1, doc="q_s: radius-scale random walk")
+    radius_sigma: float = param(0.02, unit="-", lo=0.0, hi=0.5, doc="initial std of the radius scale")
+    estimate_radius: bool = param(True, doc="false: the radius scale stays 1 (the calibration's radii)")
+    wheel_noise: float = param(0.05, unit="rad/s", lo=1e-5, hi=10.0, doc="sigma_w: wheel-speed sensor noise")
+    slip_sigma: float = param(0.003, unit="-", lo=0.0, hi=1.0, doc="sigma_k: slip uncertainty of a wheel")
+    slip_model: bool = param(True, doc="expect the slip the wheel torques imply (linear tyre)")
+    slip_model_error: float = param(1.0, unit="-", lo=0.0, hi=10.0,
+                                    doc="e_k: relative error of the torque-implied slip")
+    gate: float = param(3.0, unit="-", lo=0.5, hi=100.0, doc="normalised innovation that rejects a wheel")
+    pitch_compensation: bool = param(True, doc="remove the body pitch's gravity component from ax")
+    radius_learning_accel: float = param(2.0, unit="m/s^2", lo=0.0, hi=50.0,
+                                         doc="the radius learns only below this |ax| ...")
+    radius_learning_slip: float = param(0.01, unit="-", lo=0.0, hi=1.0,
+                                        doc="... and this torque-implied |slip| on every wheel")
+    use_gnss: bool = param(True, doc="use GNSS speed fixes when the sensor suite has GNSS")
+    gnss_speed_noise: float = param(0.07, unit="m/s", lo=1e-4, hi=10.0, doc="std of the GNSS speed")
+
+
+class KalmanSpeed:
+    """EKF fusing wheel speeds and ax; estimates the accelerometer offset and the tyre radius."""
+
+    Options = KalmanSpeedOptions
+    INPUTS = ()
+    OUTPUTS = (Signal("vx", "m/s", "CG forward speed"),)
+    SIGNALS = (Signal("vx_sigma", "m/s", "standard deviation of the speed estimate"),
+               Signal("offset", "m/s^2", "estimated accelerometer offset b"),
+               Signal("radius_scale", "-", "estimated tyre radius / calibration radius s"),
+               Signal("wheels_used", "-", "wheels accepted by the innovation gate"),
+               Signal("innovation", "-", "normalised innovation of each wheel", per_wheel=True),
+               Signal("expected_slip", "-", "slip each wheel's torques imply", per_wheel=True))
+
+    def __init__(self, options: KalmanSpeedOptions = KalmanSpeedOptions()):
+        self.options, self.rate_hz = options, options.rate_hz
+
+    def reset(self, ctx: PluginContext) -> None:
+        o, T = self.options, ctx.period
+        self._model = WheelModel.from_calibration(ctx.calibration)
+        self._period = T
+        kf = ExtendedKalmanFilter(dim_x=3, dim_z=4)
+        kf.F = np.eye(3)
+        kf.F[V, B] = -T
+        kf.B = np.array([[T], [0.0], [0.0]])
+        q_s = o.radius_walk if o.estimate_radius else 0.0
+        kf.Q = np.diag([(o.accel_noise * T) ** 2, o.offset_walk ** 2 * T, q_s ** 2 * T])
+        kf.P = np.diag([1.0, 0.05 ** 2, (o.radius_sigma if o.estimate_radius else 0.0) ** 2])
+        self._kf = kf
+        self._started = False
+
+    # measurement model h(x) and its Jacobian for the accepted wheels ``rows``: the wheel
+    # ground speed is linear in v (c_i v + d_i: ``ground_per_v``, ``offset``)
+    @staticmethod
+    def _hx(x, ground_per_v, offset, gain, rows):
+        v, s = x[V, 0], x[S, 0]
+        return ((ground_per_v[rows] * v + offset[rows]) * gain[rows] / s).reshape(-1, 1)
+
+    @staticmethod
+    def _jacobian(x, ground_per_v, offset, gain, rows):
+        v, s = x[V, 0], x[S, 0]
+        jac = np.zeros((len(rows), 3))
+        jac[:, V] = ground_per_v[rows] * gain[rows] / s
+        jac[:, S] = -(ground_per_v[rows] * v + offset[rows]) * gain[rows] / (s * s)
+        return jac
+
+    def update(self, t, sensors, inputs, last_command):
+        o, kf, m = self.options, self._kf, self._model
+        a_m = body_acceleration(sensors, m, o.pitch_compensation)
+        if not self._started:     # start at the wheels' median speed
+            kf.x = np.array([[float(np.median(cg_speeds(sensors, m)))], [0.0], [1.0]])
+            self._started = True
+        else:
+            kf.predict(u=np.array([[a_m]]))
+        kappa = expected_slip(sensors, m, a_m) if o.slip_model else np.zeros(4)
+        rows, nis = self._wheel_update(sensors, kappa, a_m)
+        if o.use_gnss and sensors.gnss is not None and sensors.is_fresh("gnss"):
+            self._gnss_update(t, sensors, a_m)
+        x = kf.x[:, 0]
+        return {"vx": float(x[V]), "vx_sigma": math.sqrt(max(kf.P[V, V], 0.0)), "offset": float(x[B]),
+                "radius_scale": float(x[S]), "wheels_used": float(rows.size),
+                "innovation": nis, "expected_slip": kappa}
+
+    def _wheel_update(self, sensors, kappa, a_m):
+        """Gate each wheel on its normalised innovation, update with the accepted ones; the
+        radius learns only while every wheel rolls almost freely (else it is a consider
+        parameter: its variance joins the wheels' noise, it is not updated)."""
+        o, kf, m = self.options, self._kf, self._model
+        xy, r, steer = m.planar.wheel_xy, sensors.yaw_rate, sensors.steer
+        ground_per_v = np.cos(steer)
+        offset = -r * xy[:, 1] * np.cos(steer) + r * xy[:, 0] * np.sin(steer)
+        z = sensors.wheel_speed
+        var = o.wheel_noise ** 2 + ((o.slip_sigma + o.slip_model_error * np.abs(kappa)) * z) ** 2
+        model = (ground_per_v, offset, (1.0 + kappa) / m.radius)
+        h = self._hx(kf.x, *model, ALL_WHEELS)[:, 0]
+        jac = self._jacobian(kf.x, *model, ALL_WHEELS)
+        nis = np.abs(z - h) / np.sqrt(np.einsum("ij,jk,ik->i", jac, kf.P, jac) + var)
+        rows = np.flatnonzero(nis <= o.gate)
+        if rows.size == 0:
+            return rows, nis
+        learn = (rows.size == 4 and abs(a_m) <= o.radius_learning_accel
+                 and float(np.max(np.abs(kappa))) <= o.radius_learning_slip)
+        args = (*model, rows)
+        update = kf.update if learn and o.estimate_radius else functools.partial(consider_update, kf, S)
+        update(z[rows].reshape(-1, 1), self._jacobian, self._hx, R=np.diag(var[rows]), args=args,
+               hx_args=args)
+        return rows, nis
+
+    def _gnss_update(self, t, sensors, a_m):
+        """The GNSS ground speed, brought forward over its latency with the measured
+        acceleration, as a measurement of v (sideslip neglected); gated like a wheel."""
+        o, kf = self.options, self._kf
+        fix = sensors.gnss
+        z = math.hypot(fix.vx, fix.vy) + a_m * max(t - fix.time, 0.0)
+        if abs(z - kf.x[V, 0]) > o.gate * math.sqrt(kf.P[V, V] + o.gnss_speed_noise ** 2):
+            return
+        kf.update(np.array([[z]]), _gnss_jacobian, _gnss_hx, R=np.array([[o.gnss_speed_noise ** 2]]))
+
+
+ALL_WHEELS = np.arange(4)
+
+
+def _gnss_hx(x):
+    return x[V:V + 1]
+
+
+def _gnss_jacobian(x):
+    jac = np.zeros((1, 3))
+    jac[0, V] = 1.0
+    return jac
+
+
+def consider_update(kf: ExtendedKalmanFilter, index: int, z, jacobian, hx, R, args=(), hx_args=()):
+    """``kf.update`` with state ``index`` as a consider parameter (Schmidt): its variance is
+    added to the measurement noise through its Jacobian column and it is not updated; its
+    correlations with the other states are dropped (a consistent, slightly conservative P)."""
+    p = kf.P[index, index]
+    col = jacobian(kf.x, *args)[:, index]
+    kf.P[index, :] = 0.0
+    kf.P[:, index] = 0.0
+    kf.update(z, jacobian, hx, R=R + p * np.outer(col, col), args=args, hx_args=hx_args)
+    kf.P[index, index] = p

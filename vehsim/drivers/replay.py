@@ -1,0 +1,109 @@
+"""The replay test driver: steering (and optionally torque and brake) from a recorded trace."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vehsim.config import from_mapping, param
+from vehsim.drivers.speed_hold import SpeedHold, SpeedHoldOptions
+from vehsim.errors import ConfigError
+from vehsim.ecu_api import DriverDemand, PluginContext, SensorFrame
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReplayOptions(SpeedHoldOptions):
+    file: str = param(doc="CSV (t, steering_wheel_angle_deg[, torque, brake_pressure]) or a "
+                          "run's timeseries.parquet (t, driver.steering_wheel_angle, ...)")
+    time_offset: float = param(0.0, unit="s", doc="trace time = t - time_offset")
+    scale: float = param(1.0, lo=-10.0, hi=10.0, doc="factor on the steering trace")
+    replay_torque: bool = param(False, doc="add the trace's torque to the PI output")
+    replay_brake: bool = param(False, doc="apply the trace's brake pressure")
+
+
+def _load_trace(path: Path, source, where: str) -> dict[str, np.ndarray]:
+    """Trace columns in SI (t [s], swa [rad], torque [N m], brake [bar])."""
+    if not path.is_file():
+        raise ConfigError(source, f"{where}.file", str(path), "trace file not found")
+    out: dict[str, np.ndarray] = {}
+    if path.suffix.lower() == ".parquet":
+        import pyarrow.parquet as pq
+        table = pq.read_table(path)
+        cols = set(table.column_names)
+        if not {"t", "driver.steering_wheel_angle"} <= cols:
+            raise ConfigError(source, f"{where}.file", str(path),
+                              "a Parquet trace needs columns t and driver.steering_wheel_angle")
+        out["t"] = table.column("t").to_numpy()
+        out["swa"] = table.column("driver.steering_wheel_angle").to_numpy()
+        for key, col in (("torque", "driver.torque"), ("brake", "driver.brake_pressure")):
+            if col in cols:
+                out[key] = table.column(col).to_numpy()
+    else:
+        try:
+            data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
+        except ValueError as exc:
+            raise ConfigError(source, f"{where}.file", str(path), f"unreadable CSV: {exc}") from None
+        names = data.dtype.names or ()
+        if "t" not in names or "steering_wheel_angle_deg" not in names:
+            raise ConfigError(source, f"{where}.file", str(path),
+                              "a CSV trace needs a header with columns t, steering_wheel_angle_deg "
+                              "(optional: torque [N m], brake_pressure [bar])")
+        data = np.atleast_1d(data)
+        out["t"] = np.asarray(data["t"], float)
+        out["swa"] = np.radians(np.asarray(data["steering_wheel_angle_deg"], float))
+        for key, col in (("torque", "torque"), ("brake", "brake_pressure")):
+            if col in names:
+                out[key] = np.asarray(data[col], float)
+    t = out["t"]
+    ok = np.isfinite(t) & np.isfinite(out["swa"])
+    out = {k: v[ok] for k, v in out.items()}
+    if out["t"].size < 2 or np.any(np.diff(out["t"]) <= 0):
+        raise ConfigError(source, f"{where}.file", str(path),
+                          "the trace needs at least 2 rows with strictly increasing t")
+    return out
+
+
+class ReplayDriver:
+    """Steering-wheel angle (and optionally torque and brake) replayed from a recorded trace,
+    linearly interpolated, held at the first and last values outside the trace; PI speed hold.
+
+    A relative ``file`` is taken relative to the scenario file, then to the working directory.
+    """
+
+    Options = ReplayOptions
+
+    def __init__(self, options: ReplayOptions, trace: dict[str, np.ndarray]):
+        self.options = options
+        self.rate_hz = options.rate_hz
+        self._hold = SpeedHold(options)
+        self._trace = trace
+        for key, flag in (("torque", options.replay_torque), ("brake", options.replay_brake)):
+            if flag and key not in trace:
+                raise ConfigError(None, f"driver.options.replay_{key}", True,
+                                  f"the trace {options.file} has no {key} column")
+
+    @classmethod
+    def from_options(cls, options: dict, source=None, where="driver.options") -> "ReplayDriver":
+        o = from_mapping(ReplayOptions, options, source, where)
+        path = Path(o.file)
+        if not path.is_absolute() and source is not None and (Path(source).parent / path).exists():
+            path = Path(source).parent / path
+        return cls(o, _load_trace(path, source, where))
+
+    def reset(self, ctx: PluginContext) -> None:
+        self._hold.reset(ctx)
+
+    def _at(self, key: str, t: float) -> float:
+        tr = self._trace
+        return float(np.interp(t - self.options.time_offset, tr["t"], tr[key]))
+
+    def update(self, t: float, sensors: SensorFrame) -> DriverDemand:
+        o = self.options
+        torque = self._hold.torque(t, sensors)
+        if o.replay_torque:
+            torque += self._at("torque", t)
+        brake = max(self._at("brake", t), 0.0) if o.replay_brake else 0.0
+        return DriverDemand(steering_wheel_angle=o.scale * self._at("swa", t), torque=torque,
+                            brake_pressure=brake)
