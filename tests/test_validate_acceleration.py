@@ -2,7 +2,7 @@
 
 References: published 0-60 mph times (Roadster 3.9 s Tesla / 3.7 s Car and Driver; Leaf 10.0 s
 Car and Driver / 10.2 s Edmunds, with Consumer Reports' 10.3 s and Edmunds' splits), and an
-independent 1-D launch model (seed 002 eqs 3.12-3.13, rigid wheels; vehsim.validate.launch_reference)
+independent 1-D launch model (seed 002 eqs 3.12-3.13, rigid wheels; vehsim.reference.launch)
 on the same inputs. Tolerances: 5 % about the published range; 3 % against the 1-D model.
 Vehicles from published data (models/vehicles/tesla_roadster.toml, nissan_leaf.toml). The Leaf's
 wheel power is identified from Car and Driver's 0-80 mph (18.7 s), a figure not checked here.
@@ -12,15 +12,15 @@ from __future__ import annotations
 
 import pytest
 
-from vehsim.validate import (
+from vehsim.reference.launch import MPH
+from vehsim.validate.acceleration import (
     LAUNCH_CASES,
-    MPH,
     identify_wheel_power,
     launch_reference,
-    launch_run,
     ramp_to_peak,
     split_time,
 )
+from vehsim.validate.harness import launch_run
 
 CASES = {c.vehicle: c for c in LAUNCH_CASES}
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import pytest
 
-from vehsim.validate import energy_balance
+from vehsim.validate.energy import energy_balance
 
 
 @pytest.mark.parametrize("steer_deg", [0.0, 40.0])

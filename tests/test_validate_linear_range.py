@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from vehsim.reference.bicycle import YawTransfer, fit_yaw_transfer
-from vehsim.validate import linear_step
+from vehsim.validate.linear_range import linear_step
 
 
 @pytest.mark.parametrize("stiff", [False, True])

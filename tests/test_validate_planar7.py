@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vehsim.validate import compare_planar7
+from vehsim.validate.planar7_check import compare_planar7
 
 
 @pytest.mark.parametrize("name", ["step_steer_108_mu0p5", "accel_brake_high_mu"])
@@ -36,14 +36,13 @@ def test_14dof_stiff_matches_7dof(name):
 def test_7dof_sees_a_different_car():
     """The comparison can fail: a 7-DOF model with 20 % more yaw inertia is beyond 5 % NRMS."""
     from vehsim.reference import planar7
-    from vehsim import validate
     orig = planar7.Planar7Params.from_vehicle
 
     def heavier(v, **kw):
         return orig(v, **kw).__class__(**{**orig(v, **kw).__dict__, "yaw_inertia": 1.8 * v.mass.yaw_inertia})
     planar7.Planar7Params.from_vehicle = classmethod(lambda cls, v, **kw: heavier(v, **kw))
     try:
-        err, *_ = validate.compare_planar7("step_steer_108_mu0p5", stiff=True)
+        err, *_ = compare_planar7("step_steer_108_mu0p5", stiff=True)
     finally:
         planar7.Planar7Params.from_vehicle = orig
     assert max(err["yaw_rate"], err["ay"], err["beta"]) > 0.05

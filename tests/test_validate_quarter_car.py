@@ -14,7 +14,7 @@ from __future__ import annotations
 import pytest
 
 from vehsim.reference.quarter_car import QuarterCar
-from vehsim.validate import quarter_car_point
+from vehsim.validate.quarter_car import quarter_car_point
 
 
 def test_reference_figures():
