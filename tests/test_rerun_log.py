@@ -19,11 +19,10 @@ from rerun.chunk import RrdReader
 from vehsim.rerun_log import (
     CarGeometry,
     WHEELS,
-    _quat_zyx,
-    _triangulate,
     mu_colour,
     write_rrd,
 )
+from vehsim.rerun_log.geometry import quat_zyx, triangulate
 
 WHEEL_QTYS = "kappa alpha fx fy fz mz mu_road steer susp_travel torque_motor torque_cmd torque_brake".split()
 
@@ -232,7 +231,7 @@ def test_transforms(circle_run):
     _, quat = column(data["/world/car"], "Transform3D:quaternion", 4)
     assert trans.shape == (n, 3) and quat.shape == (n, 4)
     np.testing.assert_allclose(trans[k], [ch["x"][k], ch["y"][k], ch["z"][k]], rtol=1e-6, atol=1e-5)
-    q_exp = _quat_zyx(ch["roll"][k : k + 1], ch["pitch"][k : k + 1], ch["yaw"][k : k + 1])[0]
+    q_exp = quat_zyx(ch["roll"][k : k + 1], ch["pitch"][k : k + 1], ch["yaw"][k : k + 1])[0]
     assert abs(abs(np.dot(quat[k], q_exp)) - 1.0) < 1e-6  # same rotation (q and -q)
 
     # front-left hub: design centre + suspension travel, steered about z
@@ -336,7 +335,7 @@ def test_write_speed_20k_rows_150_channels(tmp_path):
 def test_helpers():
     # Z-Y-X quaternion equals Rz(yaw) Ry(pitch) Rx(roll)
     r, p, y = 0.3, -0.2, 1.1
-    q = _quat_zyx(np.array([r]), np.array([p]), np.array([y]))[0]
+    q = quat_zyx(np.array([r]), np.array([p]), np.array([y]))[0]
     x_, y_, z_, w_ = q
     rot_q = np.array(
         [
@@ -354,7 +353,7 @@ def test_helpers():
     # ear clipping covers a concave polygon exactly (area check), either winding
     poly = PATCHES[1][0]
     for pts in (poly, poly[::-1]):
-        tris = _triangulate(pts)
+        tris = triangulate(pts)
         assert tris.shape == (len(pts) - 2, 3)
         a = pts[tris[:, 1]] - pts[tris[:, 0]]
         b = pts[tris[:, 2]] - pts[tris[:, 0]]

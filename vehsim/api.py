@@ -14,8 +14,8 @@ from vehsim.derived import derived_channels, phase_band
 from vehsim.manoeuvres.evaluate import manoeuvre_metrics
 from vehsim.metrics import run_metrics
 from vehsim.model import corner_geometry
-from vehsim.output import (car_geometry, package_versions, write_metrics, write_parquet,
-                           write_recording)
+from vehsim.output import package_versions, write_metrics, write_parquet, write_recording
+from vehsim.rerun_log import car_geometry
 from vehsim.scenario import Scenario
 from vehsim.sim import RunResult, simulate
 

@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 
-from vehsim.model import body_box
 from vehsim.rerun_log import CarGeometry, write_rrd
 
 PACKAGES = ("vehsim", "mujoco", "numpy", "scipy", "numba", "pyarrow", "rerun-sdk")
@@ -39,14 +38,6 @@ def write_parquet(path: Path, channels: dict[str, np.ndarray], metadata: dict[st
 def write_metrics(path: Path, metrics: dict) -> Path:
     path.write_text(json.dumps(metrics, indent=2, allow_nan=True) + "\n")
     return path
-
-
-def car_geometry(plant_geometry, vehicle) -> CarGeometry:
-    half, centre = body_box(vehicle)
-    return CarGeometry(body_half_size=half, body_center=centre,
-                       wheel_positions=plant_geometry.wheel_centres,
-                       wheel_radius=plant_geometry.unloaded_radius,
-                       wheel_width=vehicle.wheel.width)
 
 
 def markdown_cell(v) -> str:
