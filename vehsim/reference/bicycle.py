@@ -1,4 +1,4 @@
-"""Analytic transfer functions of the linear bicycle model (built on vehsim.linear.BicycleModel).
+"""Analytic transfer functions of the linear bicycle model (controllers.common.bicycle.BicycleModel).
 
 The 2-DOF single-track model d[vy, r]/dt = A [vy, r] + B delta (``BicycleModel.state_matrices``)
 has the yaw-rate response to the front road-wheel angle
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from vehsim.linear import BicycleModel
+from controllers.common.bicycle import BicycleModel
 
 
 @dataclass(frozen=True)
