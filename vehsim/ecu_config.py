@@ -13,6 +13,10 @@
     [[controllers]]                # layers, top to bottom; the last produces the command
     name = "passthrough"
 
+A scenario may take its stack from a file shared by many (``stack = "speed_estimation"``:
+``scenarios/stacks/<name>.toml`` or a path relative to the scenario), which holds the same
+``[[estimators]]`` and ``[[controllers]]`` tables: one tuning for every case it runs.
+
 An input left unbound binds to the only estimator with an output of that name; none (for a
 required input) or several are load errors, as are cycles, unknown producers, unit or shape
 mismatches and a controller chain whose types do not fit (the first layer takes the
@@ -26,9 +30,12 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-from vehsim.config import param
+from pathlib import Path
+
+from vehsim.config import from_mapping, load_toml, param
 from vehsim.ecu_api import ActuatorCommand, DriverDemand, Input, Signal
 from vehsim.errors import ConfigError
+from vehsim.paths import SCENARIOS_DIR
 from vehsim.plugins import create, plugin_class
 
 _ID = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -74,14 +81,64 @@ class StackSpec:
 
     estimators: tuple[Stage, ...]
     controllers: tuple[Stage, ...]
+    file: str | None = None      # the stack file it came from, if any
 
     def describe(self) -> dict:
         """For metrics.json: each stage's id, plug-in name, options and bindings."""
         def one(s: Stage) -> dict:
             return {"id": s.id, "name": s.name, "options": s.options,
                     "inputs": {k: f"{p}.{o}" for k, (p, o) in s.bindings.items()}}
-        return {"estimators": [one(s) for s in self.estimators],
+        return {"file": self.file, "estimators": [one(s) for s in self.estimators],
                 "controllers": [one(s) for s in self.controllers]}
+
+
+@dataclass(frozen=True, kw_only=True)
+class StackFile:
+    """A stack file: an ECU stack (``[[estimators]]``, ``[[controllers]]``) with its tuning."""
+
+    description: str = ""
+    estimators: tuple[StageSpec, ...] = ()
+    controllers: tuple[StageSpec, ...] = ()
+
+
+def stack_path(name: str, source) -> Path:
+    """A stack file named in a scenario: a path (relative to the scenario), or a bundled one."""
+    p = Path(name)
+    if p.suffix == ".toml":
+        cand = Path(source).parent / p if source is not None and not p.is_absolute() else p
+        if cand.is_file():
+            return cand
+        if p.is_file():
+            return p
+    else:
+        cand = SCENARIOS_DIR / "stacks" / f"{name}.toml"
+        if cand.is_file():
+            return cand
+    known = ", ".join(sorted(q.stem for q in (SCENARIOS_DIR / "stacks").glob("*.toml")))
+    raise ConfigError(source, "stack", name, f"stack file not found; bundled: {known or 'none'}")
+
+
+def expand_stack(data: dict, source) -> dict:
+    """``data`` with its ``stack = "..."`` replaced by the file's estimator and controller tables
+    (validated against the file, so its errors name it). A scenario that names a stack file
+    cannot also define its own [[estimators]] / [[controllers]] / [estimator] / [controller]."""
+    if "stack" not in data:
+        return data
+    data = dict(data)
+    name = data.pop("stack")
+    if not isinstance(name, str):
+        raise ConfigError(source, "stack", name, "a stack file name or .toml path")
+    for key in ("estimators", "controllers", "estimator", "controller"):
+        if key in data:
+            raise ConfigError(source, key, "...", f"the scenario takes its stack from '{name}': "
+                              f"change the stack file, or override with --set {key}...")
+    path = stack_path(name, source)
+    table = load_toml(path)
+    from_mapping(StackFile, table, path)
+    data["estimators"] = [dict(t) for t in table.get("estimators", [])]
+    data["controllers"] = [dict(t) for t in table.get("controllers", [])]
+    data["_stack_file"] = str(path)
+    return data
 
 
 def default_id(name: str) -> str:
@@ -212,7 +269,7 @@ def _check_chain(layers: list[Stage], source) -> None:
 
 
 def resolve_stack(estimators: list[tuple[str, StageSpec]], controllers: list[tuple[str, StageSpec]],
-                  source) -> StackSpec:
+                  source, stack_file: str | None = None) -> StackSpec:
     """Resolve and check the stack (plug-ins, ids, bindings, order, chain types)."""
     seen: dict[str, str] = {}
     classes = []
@@ -234,7 +291,8 @@ def resolve_stack(estimators: list[tuple[str, StageSpec]], controllers: list[tup
         bindings = _bind(sid, where, tuple(getattr(cls, "INPUTS", ())), spec.inputs, producers, source)
         stages[kind].append(Stage(kind, sid, spec.name, cls, dict(spec.options), bindings, where))
     _check_chain(stages["controller"], source)
-    return StackSpec(tuple(_dependency_order(stages["estimator"], source)), tuple(stages["controller"]))
+    return StackSpec(tuple(_dependency_order(stages["estimator"], source)), tuple(stages["controller"]),
+                     stack_file)
 
 
 def validate_options(stack: StackSpec, source) -> None:

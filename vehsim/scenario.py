@@ -33,7 +33,8 @@ from vehsim.actuators import FaultEvent
 from vehsim.calibration import EcuTable, calibration_of, load_calibration
 from vehsim.config import from_mapping, load_toml, param, set_path
 from vehsim.ecu_api import Calibration, Track
-from vehsim.ecu_config import StackSpec, StageSpec, resolve_stack, stage_tables, validate_options
+from vehsim.ecu_config import (StackSpec, StageSpec, expand_stack, resolve_stack, stage_tables,
+                               validate_options)
 from vehsim.errors import ConfigError
 from vehsim.paths import resolve_tyre  # noqa: F401 (callers import it from here)
 from vehsim.plant import InitialState
@@ -333,7 +334,11 @@ def _apply_overrides(data: dict, overrides: dict[str, Any], source) -> dict:
 
 def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides: Any) -> Scenario:
     """Validate and resolve a scenario table (as read from TOML)."""
-    data = _apply_overrides(data, overrides, source)
+    # A stack file is expanded before the other overrides, so that they can reach into it.
+    first = {k: v for k, v in overrides.items() if k == "stack"}
+    data = expand_stack(_apply_overrides(data, first, source), source)
+    stack_file = data.pop("_stack_file", None)
+    data = _apply_overrides(data, {k: v for k, v in overrides.items() if k != "stack"}, source)
     if isinstance(data.get("tyre"), str):  # shorthand: tyre = "file.tir"
         data["tyre"] = {"file": data["tyre"]}
     f = from_mapping(ScenarioFile, data, source)
@@ -368,7 +373,7 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     if f.driver.name == "none":
         raise ConfigError(source, "driver.name", "none", "a scenario needs a driver")
     stack = resolve_stack(*stage_tables(f.estimators, f.controllers, f.estimator, f.controller, source),
-                          source)
+                          source, stack_file)
     calibration = load_calibration(f.ecu, f.vehicle, source, relative=lambda p: _relative(p, source))
     scenario = Scenario(f, str(source or "<inline>"), vehicle, tyre, tyre_model, road, sensors, faults,
                         data, stack, calibration, calibration_of(vehicle, tyre))

@@ -9,14 +9,17 @@ the output terms are crisp values, and the rules are simpful rule strings. Infer
 min, OR = max, weighted-average defuzzification) is simpful's ``Sugeno_inference``; at about
 0.4 ms a call on this project's CI machine that is too slow for several calls per 100 Hz tick,
 so :class:`RuleSurface` tabulates the system once on a grid that contains every breakpoint
-(``per_segment`` points between neighbours) and interpolates bilinearly (a few us for four
-wheels at once). The surface is exact at the grid points and tested against simpful between
+(``per_segment`` points between neighbours) and interpolates bilinearly (about 10 us for
+four wheels at once). The surface is exact at the grid points and tested against simpful between
 them; outside the grid the inputs are clamped (every partition is flat beyond p3).
 """
 
 from __future__ import annotations
 
+import bisect
+import contextlib
 import functools
+import io
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,20 +68,23 @@ class SugenoDesign:
 
 def simpful_system(design: SugenoDesign):
     """The design as a simpful FuzzySystem (the reference inference)."""
+    # Imported here: simpful imports matplotlib.pyplot and scipy.interpolate (1.5 s), which a
+    # run without a fuzzy plug-in should not pay.
     from simpful import FuzzySet, FuzzySystem, LinguisticVariable, Trapezoidal_MF, Triangular_MF
 
-    fs = FuzzySystem(show_banner=False)
-    for part in design.inputs:
-        p1, p2, p3 = part.breakpoints
-        lo, mid, hi = part.terms
-        sets = [FuzzySet(function=Trapezoidal_MF(0.0, 0.0, p1, p2), term=lo),
-                FuzzySet(function=Triangular_MF(p1, p2, p3), term=mid),
-                FuzzySet(function=Trapezoidal_MF(p2, p3, part.top, part.top), term=hi)]
-        fs.add_linguistic_variable(part.name, LinguisticVariable(sets, universe_of_discourse=[0.0, part.top]))
-    for term, value in design.values:
-        fs.set_crisp_output_value(term, value)
-    fs.add_rules(list(design.rules))
-    return fs
+    with contextlib.redirect_stdout(io.StringIO()):   # simpful prints the model type it detects
+        fs = FuzzySystem(show_banner=False)
+        for part in design.inputs:
+            p1, p2, p3 = part.breakpoints
+            lo, mid, hi = part.terms
+            sets = [FuzzySet(function=Trapezoidal_MF(0.0, 0.0, p1, p2), term=lo),
+                    FuzzySet(function=Triangular_MF(p1, p2, p3), term=mid),
+                    FuzzySet(function=Trapezoidal_MF(p2, p3, part.top, part.top), term=hi)]
+            fs.add_linguistic_variable(part.name, LinguisticVariable(sets, universe_of_discourse=[0.0, part.top]))
+        for term, value in design.values:
+            fs.set_crisp_output_value(term, value)
+        fs.add_rules(list(design.rules))
+        return fs
 
 
 def infer(fs, design: SugenoDesign, x: float, y: float) -> float:
@@ -97,17 +103,16 @@ class RuleSurface:
         self.x, self.y = (p.grid(per_segment) for p in design.inputs)
         self.z = _tabulate(design, per_segment)
 
-    def __call__(self, x, y) -> np.ndarray:
-        """The output at inputs ``x``, ``y`` (arrays broadcast together), clamped to the grid."""
-        gx, gy, z = self.x, self.y, self.z
-        x = np.clip(np.asarray(x, dtype=float), gx[0], gx[-1])
-        y = np.clip(np.asarray(y, dtype=float), gy[0], gy[-1])
-        i = np.clip(np.searchsorted(gx, x, side="right") - 1, 0, gx.size - 2)
-        j = np.clip(np.searchsorted(gy, y, side="right") - 1, 0, gy.size - 2)
-        u = (x - gx[i]) / (gx[i + 1] - gx[i])
-        v = (y - gy[j]) / (gy[j + 1] - gy[j])
-        return ((1 - u) * (1 - v) * z[i, j] + u * (1 - v) * z[i + 1, j]
-                + (1 - u) * v * z[i, j + 1] + u * v * z[i + 1, j + 1])
+    def __call__(self, x, y: float):
+        """The output at input ``x`` (a float or an array) and the scalar input ``y``, both
+        clamped to the grid: linear in y between the two grid columns around it, then linear
+        in x (bilinear interpolation, done as two 1-D ones: a few us)."""
+        gy = self.y
+        yc = min(max(float(y), gy[0]), gy[-1])
+        j = min(max(bisect.bisect_right(gy, yc) - 1, 0), gy.size - 2)
+        v = (yc - gy[j]) / (gy[j + 1] - gy[j])
+        column = self.z[:, j] * (1.0 - v) + self.z[:, j + 1] * v
+        return np.interp(x, self.x, column)     # np.interp clamps at the ends
 
 
 @functools.lru_cache(maxsize=16)

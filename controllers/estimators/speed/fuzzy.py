@@ -36,6 +36,13 @@ speeds are weighted low, because of large wheel slips"):
       Hard -> VeryHigh                      min slip Medium -> High
       min slip Large -> VeryHigh (every wheel slips: only the integral is left)
 
+A limit of this rule base (the slip is measured against the previous estimate): once the
+estimate has drifted far enough from every wheel, every wheel reads as slipping and the
+estimate integrates on. Letting "slipping" wheels back in at low acceleration cures that but
+lets a spinning wheel pull the estimate in a launch on snow (measured: launch RMS 0.032 ->
+0.056 m/s), so the estimator only resets to the wheels at a standstill (every wheel below
+``standstill_speed`` and |a| below 0.3 m/s^2), as production estimators do.
+
 The weights' scales matter because the average acts every update: the wheels' share
 alpha = sum w_i / (sum w_i + w_a) per update of T is a first-order pull towards the wheels
 with time constant T (1 - alpha) / alpha: 2.5 ms in cruise (the wheels), 0.4 s in moderate
@@ -92,6 +99,8 @@ class FuzzySpeedOptions(RateOptions):
     offset_time_constant: float = param(2.0, unit="s", lo=0.01, hi=1000.0,
                                         doc="low-pass of the accelerometer offset (tau_o)")
     v_floor: float = param(1.0, unit="m/s", lo=0.01, hi=10.0, doc="smallest slip denominator")
+    standstill_speed: float = param(0.05, unit="m/s", lo=0.0, hi=1.0,
+                                    doc="every wheel slower (and |a| < 0.3 m/s^2): the car stands")
     pitch_compensation: bool = param(True, doc="remove the body pitch's gravity component from ax")
     inference: str = param("surface", choices=("surface", "simpful"),
                            doc="tabulated rule surface, or simpful called every update")
@@ -143,7 +152,7 @@ class FuzzySpeed:
     @staticmethod
     def _live(design: SugenoDesign):
         fs = simpful_system(design)
-        return lambda x, y: np.vectorize(lambda a, b: infer(fs, design, a, b))(x, y)
+        return lambda x, y: np.vectorize(lambda a: infer(fs, design, a, y))(x)
 
     def reset(self, ctx: PluginContext) -> None:
         self._model = WheelModel.from_calibration(ctx.calibration)
@@ -164,7 +173,10 @@ class FuzzySpeed:
         v_int = self._v + a_c * T
         w = self._wheel_weight(np.abs(slip), abs(a_c))
         w_int = float(self._integral_weight(abs(a_c), float(np.min(np.abs(slip)))))
-        v_new = (float(np.dot(w, v_i)) + w_int * v_int) / (float(np.sum(w)) + w_int)
+        total = float(np.sum(w)) + w_int
+        v_new = (float(np.dot(w, v_i)) + w_int * v_int) / total if total > 0.0 else v_int
         self._v_prev, self._v = self._v, v_new
+        if float(np.max(np.abs(v_i))) < o.standstill_speed and abs(a_m - self._offset) < 0.3:
+            self._v = self._v_prev = v_new = float(np.mean(v_i))   # standing: the wheels are right
         return {"vx": v_new, "w_wheel": w, "w_integral": w_int, "slip": slip, "accel": a_c,
                 "offset": self._offset}

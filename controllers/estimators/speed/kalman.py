@@ -65,6 +65,9 @@ class KalmanSpeedOptions(RateOptions):
                                          doc="the radius learns only below this |ax| ...")
     radius_learning_slip: float = param(0.01, unit="-", lo=0.0, hi=1.0,
                                         doc="... and this torque-implied |slip| on every wheel")
+    reacquire_time: float = param(0.5, unit="s", lo=0.0, hi=60.0,
+                                  doc="every wheel gated out this long while they agree with each "
+                                      "other: the estimate has drifted, restart it from the wheels")
     use_gnss: bool = param(True, doc="use GNSS speed fixes when the sensor suite has GNSS")
     gnss_speed_noise: float = param(0.07, unit="m/s", lo=1e-4, hi=10.0, doc="std of the GNSS speed")
 
@@ -98,6 +101,7 @@ class KalmanSpeed:
         kf.P = np.diag([1.0, 0.05 ** 2, (o.radius_sigma if o.estimate_radius else 0.0) ** 2])
         self._kf = kf
         self._started = False
+        self._gated_for = 0.0    # s since a wheel last passed the gate
 
     # measurement model h(x) and its Jacobian for the accepted wheels ``rows``: the wheel
     # ground speed is linear in v (c_i v + d_i: ``ground_per_v``, ``offset``)
@@ -142,18 +146,25 @@ class KalmanSpeed:
         z = sensors.wheel_speed
         var = o.wheel_noise ** 2 + ((o.slip_sigma + o.slip_model_error * np.abs(kappa)) * z) ** 2
         model = (ground_per_v, offset, (1.0 + kappa) / m.radius)
+        # h and H at the prior, once: the gate and the (linearised) update both use them
         h = self._hx(kf.x, *model, ALL_WHEELS)[:, 0]
         jac = self._jacobian(kf.x, *model, ALL_WHEELS)
         nis = np.abs(z - h) / np.sqrt(np.einsum("ij,jk,ik->i", jac, kf.P, jac) + var)
         rows = np.flatnonzero(nis <= o.gate)
+        self._gated_for = 0.0 if rows.size else self._gated_for + self._period
         if rows.size == 0:
+            v_i = cg_speeds(sensors, m, kf.x[S, 0])
+            if self._gated_for >= o.reacquire_time and np.ptp(v_i) < o.gate * o.wheel_noise * float(np.mean(m.radius)):
+                kf.x[V, 0] = float(np.median(v_i))     # the wheels agree: the estimate drifted
+                kf.P[V, :] = kf.P[:, V] = 0.0
+                kf.P[V, V] = (o.wheel_noise * float(np.mean(m.radius))) ** 2
+                self._gated_for = 0.0
             return rows, nis
         learn = (rows.size == 4 and abs(a_m) <= o.radius_learning_accel
                  and float(np.max(np.abs(kappa))) <= o.radius_learning_slip)
-        args = (*model, rows)
+        h_rows, jac_rows = h[rows].reshape(-1, 1), jac[rows]
         update = kf.update if learn and o.estimate_radius else functools.partial(consider_update, kf, S)
-        update(z[rows].reshape(-1, 1), self._jacobian, self._hx, R=np.diag(var[rows]), args=args,
-               hx_args=args)
+        update(z[rows].reshape(-1, 1), lambda x: jac_rows, lambda x: h_rows, R=np.diag(var[rows]))
         return rows, nis
 
     def _gnss_update(self, t, sensors, a_m):
