@@ -89,7 +89,7 @@ def test_estimate_vs_truth_views(review):
     _, _, (_, data, bp) = review
     views = blueprint_views(bp)
     for w in WHEELS:
-        v = views[f"mu_guess.mu_{w}: estimate vs truth"]
+        v = views[f"mu_road_{w}: estimates vs truth"]
         assert v["class"] == "TimeSeries" and v["contents"] == [f"+ /est/mu_guess/mu_{w}", f"+ /plots/mu_road/{w}"]
     _, est = column(data["/est/mu_guess/mu_fl"], "Scalars:scalars")
     valid = est[:, 0][np.isfinite(est[:, 0])]

@@ -98,6 +98,6 @@ def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = F
                 f.output.rrd_rate_hz, scenario.name,
                 extra_paths={} if track.path is None else {"reference_path": track.path},
                 cones=track.cones, cone_radius=0.1 if lay is None else lay.cone_radius,
-                cones_hit=hit_cones, phase_band=band)
+                cones_hit=hit_cones, phase_band=band, units=result.units)
         result.paths["metrics"] = write_metrics(out / "metrics.json", result.metrics)
     return result

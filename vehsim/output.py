@@ -73,7 +73,7 @@ def decimate(channels: dict[str, np.ndarray], rate_hz: float) -> dict[str, np.nd
 def write_recording(path: Path, channels: dict[str, np.ndarray], car: CarGeometry, road,
                     rate_hz: float, name: str, *, extra_paths: dict | None = None,
                     cones: np.ndarray | None = None, cone_radius: float = 0.1,
-                    cones_hit=(), phase_band=None) -> Path:
+                    cones_hit=(), phase_band=None, units: dict | None = None) -> Path:
     """run.rrd, decimated to ``rate_hz``; optional reference paths (name -> (N, 2)), cones
     ((M, 2) centres, the touched ones in red) and the phase-plane band (A, B1, B2) per sample."""
     t = channels["t"]
@@ -87,4 +87,4 @@ def write_recording(path: Path, channels: dict[str, np.ndarray], car: CarGeometr
         if t.size else (-50.0, 50.0, -50.0, 50.0)
     return write_rrd(path, sub, car, road.display_patches(extent), recording_name=name,
                      extra_paths=extra_paths or {}, cones=cones, cone_radius=cone_radius,
-                     cones_hit=cones_hit, phase_band=phase_band)
+                     cones_hit=cones_hit, phase_band=phase_band, units=units)

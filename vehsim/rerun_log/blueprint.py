@@ -11,7 +11,6 @@ import rerun.blueprint as rrb
 
 from vehsim.rerun_log.geometry import WHEELS
 from vehsim.rerun_log.phase import PhaseFrame, phase_view
-from vehsim.rerun_log.series import ECU_PREFIXES
 from vehsim.rerun_log.stream import TIMELINE
 
 # Blueprint grids: (tab name, [(view name, origin)]) -- views are only created for origins with data.
@@ -88,11 +87,16 @@ def run_blueprint(
         if ts:
             tabs.append(rrb.Grid(*ts, name=tab_name))
     if estimates:
-        tabs.append(rrb.Grid(*(ts_view("/", f"{name}: estimate vs truth", [f"+ /{e}" for e in entities])
+        tabs.append(rrb.Grid(*(ts_view("/", name, [f"+ /{e}" for e in entities])
                                for name, entities in estimates), name="Estimates"))
-    ecu = [ts_view(p, p) for p in (*ECU_PREFIXES, "plots/other") if has_data(p)]
+    ecu = [ts_view(p, p) for p in ("sensor", "driver", "cmd", "ecu", "plots/other") if has_data(p)]
     if ecu:
         tabs.append(rrb.Grid(*ecu, name="ECU channels"))
+    # one view per plug-in: its outputs and internal signals (est/<id>, ctrl/<id>)
+    plugins = sorted({"/".join(e.split("/")[:2]) for e in present
+                      if e.split("/")[0] in ("est", "ctrl") and e.count("/") >= 2})
+    if plugins:
+        tabs.append(rrb.Grid(*(ts_view(p, p.replace("/", ".")) for p in plugins), name="Plug-ins"))
 
     scene_contents = ["+ world/**"]
     chase = rrb.Spatial3DView(

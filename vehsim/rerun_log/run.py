@@ -50,8 +50,13 @@ def write_rrd(
     cone_radius: float = 0.1,
     cones_hit: Sequence[int] = (),
     phase_band: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    units: Mapping[str, str] | None = None,
 ) -> Path:
     """Write a run to a Rerun .rrd file with a default blueprint; returns the path.
+
+    `units`: the units of the off-contract (ECU-side) channels, for the plot legends. Each
+    truth channel that estimators estimate gets one view in the Estimates tab, the truth with
+    every estimate of it (one colour per estimator).
 
     `channels` maps name -> 1D array, all the same length, and must contain `t` [s].
     Channels not present are skipped (the car is drawn with zero for missing pose /
@@ -80,14 +85,18 @@ def write_rrd(
 
     # Build the data-independent parts first; the blueprint needs to know which plots exist.
     pairs = estimate_truth_pairs(ch)
-    specs = scalar_specs(ch, {est for est, _ in pairs})
+    specs = scalar_specs(ch, {est for est, _ in pairs}, units or {})
     entity_of = {channel: entity for channel, entity, _, _ in specs}
+    by_truth: dict[str, list[str]] = {}
+    for est, truth in pairs:
+        by_truth.setdefault(truth, []).append(est)
     frame = phase_frame([ch["beta"]], [ch["beta_rate"]]) if "beta" in ch and "beta_rate" in ch else None
     blueprint = run_blueprint(
         list(entity_of.values()),
         has_legend=bool(patches),
         phase=frame,
-        estimates=[(est[4:], [entity_of[est], entity_of[truth]]) for est, truth in pairs],
+        estimates=[(f"{truth}: estimates vs truth", [entity_of[e] for e in ests] + [entity_of[truth]])
+                   for truth, ests in by_truth.items()],
         overview_eye=top_eye(ch.get("x"), ch.get("y")),
     )
     with recording(path, blueprint, application_id, recording_name) as rec:

@@ -12,7 +12,7 @@ from vehsim.channels import UNITS
 from vehsim.rerun_log.geometry import WHEEL_COLOURS, WHEELS
 from vehsim.rerun_log.stream import entity_part
 
-ECU_PREFIXES = ("sensor", "est", "cmd", "driver")
+ECU_PREFIXES = ("sensor", "driver", "est", "ctrl", "cmd", "ecu")
 
 # (channel, entity path); legends carry the unit from the channel contract (vehsim.channels),
 # because Rerun has no unit field.
@@ -54,6 +54,10 @@ _TORQUE_KINDS: tuple[tuple[str, str], ...] = (("torque_cmd", "cmd"), ("torque_mo
 # Fixed colours where two series share a view: measured dark blue, reference / estimate orange.
 _SERIES_COLOURS = {"yaw_rate": (31, 119, 180), "yaw_rate_ref": (255, 127, 0)}
 ESTIMATE_COLOUR = (255, 127, 0)
+# estimators overlaid on one truth channel, in order of their ids (orange first; none of them
+# a wheel colour, since per-wheel truths keep theirs)
+ESTIMATE_COLOURS = ((255, 127, 0), (148, 103, 189), (140, 86, 75), (227, 119, 194), (188, 189, 34),
+                    (23, 190, 207), (127, 127, 127))
 
 
 def _prefixed_entity(name: str) -> str:
@@ -61,16 +65,28 @@ def _prefixed_entity(name: str) -> str:
     return "/".join(entity_part(p) for p in name.split(".") if p)
 
 
-def _legend(channel: str) -> str:
-    unit = UNITS.get(channel)
+def _legend(channel: str, units: Mapping[str, str] = {}) -> str:  # noqa: B006 - read only
+    unit = UNITS.get(channel) or units.get(channel)
     return f"{channel} [{unit}]" if unit else channel
 
 
+def estimate_colours(estimates) -> dict[str, tuple[int, int, int]]:
+    """A colour per estimate channel, by its estimator id: the same estimator has the same
+    colour over every truth channel it estimates."""
+    ids = sorted({e.split(".")[1] for e in estimates if e.count(".") >= 2})
+    by_id = {pid: ESTIMATE_COLOURS[i % len(ESTIMATE_COLOURS)] for i, pid in enumerate(ids)}
+    return {e: by_id.get(e.split(".")[1], ESTIMATE_COLOUR) if e.count(".") >= 2 else ESTIMATE_COLOUR
+            for e in estimates}
+
+
 def scalar_specs(
-    ch: Mapping[str, np.ndarray], estimates: set[str] = frozenset()  # type: ignore[assignment]
+    ch: Mapping[str, np.ndarray], estimates: set[str] = frozenset(),  # type: ignore[assignment]
+    units: Mapping[str, str] = {},  # noqa: B006 - read only
 ) -> list[tuple[str, str, str, tuple[int, int, int] | None]]:
     """(channel, entity, legend name, colour) for every channel present (except t);
-    `estimates` (est.* channels drawn over their truth) get the estimate colour."""
+    `estimates` (est.* channels drawn over their truth) get one colour per estimator;
+    `units`: the units of the ECU-side channels (``RunResult.units``), for the legends."""
+    colour_of = estimate_colours(estimates)
     specs: list[tuple[str, str, str, tuple[int, int, int] | None]] = []
     used: set[str] = {"t"}
     for channel, entity in _TRUTH_PLOTS:
@@ -98,7 +114,7 @@ def scalar_specs(
             entity = _prefixed_entity(channel)
         else:
             entity = f"plots/other/{entity_part(channel)}"  # off-contract channel: keep it visible
-        specs.append((channel, entity, channel, ESTIMATE_COLOUR if channel in estimates else None))
+        specs.append((channel, entity, _legend(channel, units), colour_of.get(channel)))
     return specs
 
 
