@@ -109,3 +109,41 @@ class Scale:
     def update(self, t, sensors, inputs, last_command):
         x = inputs["x"]
         return {"x": self.options.gain * x, "seen": x}
+
+
+class Freshness:
+    """Records which sensor groups were fresh at each update, and the wheel speeds' sample time."""
+
+    INPUTS = ()
+    OUTPUTS = ()
+    SIGNALS = (Signal("wheel_fresh", "-", "1 if wheel speeds sampled since the last update"),
+               Signal("gnss_fresh", "-", "1 if a GNSS fix arrived since the last update"),
+               Signal("wheel_stamp", "s", "time of the truth the wheel speeds measured"))
+
+    def __init__(self, options: RateOptions = RateOptions()):
+        self.rate_hz = options.rate_hz
+
+    Options = RateOptions
+
+    def reset(self, ctx):
+        pass
+
+    def update(self, t, sensors, inputs, last_command):
+        return {"wheel_fresh": float(sensors.is_fresh("wheel_speed")),
+                "gnss_fresh": float(sensors.is_fresh("gnss")),
+                "wheel_stamp": sensors.sample_time("wheel_speed")}
+
+
+class Undeclared:
+    """Returns a value it did not declare: the stack must stop the run and say so."""
+
+    INPUTS = ()
+    OUTPUTS = (Signal("vx", "m/s"),)
+    SIGNALS = ()
+    rate_hz = 100.0
+
+    def reset(self, ctx):
+        pass
+
+    def update(self, t, sensors, inputs, last_command):
+        return {"vx": 1.0, "surprise": 2.0}

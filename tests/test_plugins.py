@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import sys
 
 import numpy as np
 import pytest
@@ -10,21 +11,39 @@ import pytest
 import vehsim
 from conftest import REPO, SCENARIOS
 
-FORBIDDEN = {"mujoco", "vehsim.plant", "vehsim.sim", "vehsim.model", "vehsim.api", "vehsim.road"}
+# What controllers/ may import (DESIGN, "the ECU side", rule 1): the ECU contract, the
+# standard library, the numerical and filter libraries, the fuzzy library, and itself.
+ALLOWED = {"vehsim.ecu_api", "controllers", "numpy", "scipy", "filterpy", "qpsolvers", "osqp", "simpful"}
 
 
-def test_controllers_never_import_the_plant():
-    """Static check of every module under controllers/: no MuJoCo, no plant, no road truth."""
+def _imports(path):
+    tree = ast.parse(path.read_text(), str(path))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            yield node.module
+
+
+def test_controllers_import_only_the_ecu_contract():
+    """Static check (AST) of every module under controllers/: from vehsim only vehsim.ecu_api
+    (no MuJoCo, no plant, no road, no plant tyre kernels), otherwise the allowed libraries."""
+    stdlib = set(sys.stdlib_module_names) | {"__future__"}
+    bad = []
     for path in sorted((REPO / "controllers").rglob("*.py")):
-        tree = ast.parse(path.read_text(), str(path))
-        for node in ast.walk(tree):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module]
-            for name in names:
-                assert not any(name == f or name.startswith(f + ".") for f in FORBIDDEN), (path, name)
+        for name in _imports(path):
+            top = name.split(".")[0]
+            if top in stdlib or any(name == a or name.startswith(a + ".") for a in ALLOWED):
+                continue
+            bad.append((str(path.relative_to(REPO)), name))
+    assert not bad, bad
+
+
+def test_the_import_check_catches_a_forbidden_import(tmp_path):
+    """The check above can fail: a module importing the plant is reported."""
+    f = tmp_path / "bad.py"
+    f.write_text("import numpy as np\nfrom vehsim.plant import Plant\nfrom vehsim.ecu_api import Signal\n")
+    assert [n for n in _imports(f) if not n.startswith(("numpy", "vehsim.ecu_api"))] == ["vehsim.plant"]
 
 
 def test_estimator_runs_at_its_rate_and_is_recorded():

@@ -43,10 +43,11 @@ from typing import Any, Mapping, Protocol, runtime_checkable
 import numpy as np
 
 from vehsim.config import param
+from vehsim.errors import ConfigError  # noqa: F401 (for plug-ins' options ``validate``)
 from vehsim.vehicle import GRAVITY, WHEELS, VehicleSpec
 
 __all__ = [
-    "GRAVITY", "WHEELS", "SENSOR_GROUPS", "ActuatorCommand", "Calibration", "ChassisDemand",
+    "GRAVITY", "WHEELS", "SENSOR_GROUPS", "ActuatorCommand", "Calibration", "ChassisDemand", "ConfigError",
     "DriverDemand", "Estimator", "ControllerLayer", "Driver", "GnssFix", "Input", "Inputs",
     "PluginContext", "RateOptions", "SensorFrame", "Signal", "Track", "TyreData", "VehicleSpec",
     "param",

@@ -12,13 +12,14 @@ between two runs of the same scenario).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from vehsim.ecu_api import (ActuatorCommand, DriverDemand, Inputs, PluginContext,
+from vehsim.ecu_api import (SENSOR_GROUPS, ActuatorCommand, DriverDemand, Inputs, PluginContext,
                             SensorFrame, Signal)
 
 COMPUTE_CHANNEL = "compute_us"
@@ -104,6 +105,16 @@ class _Unit:
     timing: SignalLog
     inputs: Inputs
     label: str
+    fresh: np.ndarray       # sensor groups sampled since this plug-in's last update
+
+    def frame_for(self, frame: SensorFrame) -> SensorFrame:
+        """``frame`` with ``fresh`` meaning "since this plug-in's previous update" (it differs
+        from the tick's own flags when groups sampled at ticks this plug-in skipped)."""
+        np.logical_or(self.fresh, frame.fresh, out=self.fresh)
+        if not np.array_equal(self.fresh, frame.fresh):
+            frame = dataclasses.replace(frame, fresh=self.fresh.copy())
+        self.fresh[:] = False
+        return frame
 
 
 def _every(rate_hz: float, dt: float) -> int:
@@ -119,6 +130,7 @@ class EcuStack:
         self.driver = scenario.plugin("driver")
         self.driver_every = _every(self.driver.rate_hz, dt)
         self.driver_log = SignalLog("driver", DriverDemand.CHANNELS, n_steps // self.driver_every + 1)
+        self._driver_fresh = np.zeros(len(SENSOR_GROUPS), bool)
         track, seed = scenario.track(), scenario.file.seed
         self.driver.reset(PluginContext(scenario.driver_calibration, self.driver_every * dt, seed,
                                         track, "driver"))
@@ -152,7 +164,7 @@ class EcuStack:
             capacity = n_steps // every + 1
             unit = _Unit(stage.id, plugin, every, SignalLog(prefix, names, capacity), slots,
                          SignalLog(f"ecu.{stage.id}", (COMPUTE_CHANNEL,), capacity), inputs,
-                         f"{stage.kind} '{stage.id}' ({stage.name})")
+                         f"{stage.kind} '{stage.id}' ({stage.name})", np.zeros(len(SENSOR_GROUPS), bool))
             plugin.reset(PluginContext(scenario.calibration, every * dt, seed, track, stage.id))
             if stage.kind == "estimator":
                 bus_slots = [(where[(stage.id, s.name)], j, s.per_wheel)
@@ -172,12 +184,16 @@ class EcuStack:
         """Run every plug-in due at step ``k``; the new command if the last layer ran."""
         t = k * self.dt
         if k % self.driver_every == 0:
-            self.demand = self.driver.update(t, frame)
+            self.demand = self.driver.update(t, self._driver_frame(frame))
             self.driver_log.add(k, self.demand.channels()[1])
+        else:
+            np.logical_or(self._driver_fresh, frame.fresh, out=self._driver_fresh)
         for unit, bus_slots in self.estimators:
             if k % unit.every:
+                np.logical_or(unit.fresh, frame.fresh, out=unit.fresh)
                 continue
-            values = self._call(unit, k, unit.plugin.update, t, frame, unit.inputs, self.command)
+            values = self._call(unit, k, unit.plugin.update, t, unit.frame_for(frame), unit.inputs,
+                                self.command)
             row = unit.log.row
             _fill(row, values, unit.slots, unit.label)
             for where, j, per_wheel in bus_slots:
@@ -186,9 +202,11 @@ class EcuStack:
         new_command = None
         upstream = self.demand
         for i, unit in enumerate(self.layers):
-            if k % unit.every == 0:
-                result = self._call(unit, k, unit.plugin.update, t, frame, unit.inputs, upstream,
-                                    self.demand)
+            if k % unit.every:
+                np.logical_or(unit.fresh, frame.fresh, out=unit.fresh)
+            else:
+                result = self._call(unit, k, unit.plugin.update, t, unit.frame_for(frame), unit.inputs,
+                                    upstream, self.demand)
                 output = self._layer_result(unit, result, i == len(self.layers) - 1, k)
                 self._outputs[i] = output
                 if i == len(self.layers) - 1:
@@ -198,6 +216,13 @@ class EcuStack:
             self.command = new_command
             self.cmd_log.add(k, new_command.channels()[1])
         return new_command
+
+    def _driver_frame(self, frame: SensorFrame) -> SensorFrame:
+        np.logical_or(self._driver_fresh, frame.fresh, out=self._driver_fresh)
+        if not np.array_equal(self._driver_fresh, frame.fresh):
+            frame = dataclasses.replace(frame, fresh=self._driver_fresh.copy())
+        self._driver_fresh[:] = False
+        return frame
 
     @staticmethod
     def _call(unit: _Unit, k: int, update, *args):

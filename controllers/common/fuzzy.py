@@ -5,13 +5,15 @@ over breakpoints p1 < p2 < p3 (memberships sum to 1 everywhere)::
 
     low  = trapezoid(0, 0, p1, p2)    mid = triangle(p1, p2, p3)    high = trapezoid(p2, p3, inf)
 
-the output terms are crisp values, and the rules are simpful rule strings. Inference (AND =
-min, OR = max, weighted-average defuzzification) is simpful's ``Sugeno_inference``; at about
-0.4 ms a call on this project's CI machine that is too slow for several calls per 100 Hz tick,
-so :class:`RuleSurface` tabulates the system once on a grid that contains every breakpoint
-(``per_segment`` points between neighbours) and interpolates bilinearly (about 10 us for
-four wheels at once). The surface is exact at the grid points and tested against simpful between
-them; outside the grid the inputs are clamped (every partition is flat beyond p3).
+the output terms are crisp values, and the rule base is a complete 3 x 3 table (one rule per
+pair of terms: "IF (A IS a_i) AND (B IS b_j) THEN (OUT IS c_ij)"), as the seeds print theirs.
+Inference is simpful's ``Sugeno_inference`` with the product AND (the usual choice for
+Sugeno systems) and weighted-average defuzzification. With Ruspini partitions, product AND
+and a complete table the output is bilinear between neighbouring breakpoints, so
+:class:`RuleSurface`, which tabulates simpful's output once on a grid through every breakpoint
+and interpolates bilinearly, reproduces simpful exactly (tested) in about 10 us for four
+wheels, where simpful takes about 0.4 ms a call on this project's CI machine: too slow for
+several calls per 100 Hz tick. Outside the grid the inputs are clamped (flat beyond p3).
 """
 
 from __future__ import annotations
@@ -58,12 +60,20 @@ class Partition:
 @dataclass(frozen=True)
 class SugenoDesign:
     """A two-input zero-order Sugeno system: inputs, output name, crisp output terms
-    (name -> value) and simpful rule strings."""
+    (name -> value) and the rule table: ``table[i][j]`` is the output term of the rule
+    "first input is its term i AND second input is its term j"."""
 
     inputs: tuple[Partition, Partition]
     output: str
     values: tuple[tuple[str, float], ...]
-    rules: tuple[str, ...]
+    table: tuple[tuple[str, str, str], tuple[str, str, str], tuple[str, str, str]]
+
+    @property
+    def rules(self) -> list[str]:
+        """The table as simpful rule strings."""
+        a, b = self.inputs
+        return [f"IF ({a.name} IS {ta}) AND ({b.name} IS {tb}) THEN ({self.output} IS {self.table[i][j]})"
+                for i, ta in enumerate(a.terms) for j, tb in enumerate(b.terms)]
 
 
 def simpful_system(design: SugenoDesign):
@@ -73,7 +83,7 @@ def simpful_system(design: SugenoDesign):
     from simpful import FuzzySet, FuzzySystem, LinguisticVariable, Trapezoidal_MF, Triangular_MF
 
     with contextlib.redirect_stdout(io.StringIO()):   # simpful prints the model type it detects
-        fs = FuzzySystem(show_banner=False)
+        fs = FuzzySystem(operators=["AND_PRODUCT"], show_banner=False)
         for part in design.inputs:
             p1, p2, p3 = part.breakpoints
             lo, mid, hi = part.terms
@@ -83,7 +93,7 @@ def simpful_system(design: SugenoDesign):
             fs.add_linguistic_variable(part.name, LinguisticVariable(sets, universe_of_discourse=[0.0, part.top]))
         for term, value in design.values:
             fs.set_crisp_output_value(term, value)
-        fs.add_rules(list(design.rules))
+        fs.add_rules(design.rules)
         return fs
 
 
@@ -98,7 +108,7 @@ def infer(fs, design: SugenoDesign, x: float, y: float) -> float:
 class RuleSurface:
     """The output of a :class:`SugenoDesign` tabulated on a grid, interpolated bilinearly."""
 
-    def __init__(self, design: SugenoDesign, per_segment: int = 6):
+    def __init__(self, design: SugenoDesign, per_segment: int = 2):
         self.design = design
         self.x, self.y = (p.grid(per_segment) for p in design.inputs)
         self.z = _tabulate(design, per_segment)

@@ -1,4 +1,4 @@
-"""Seed 001's fuzzy-weighted vehicle-speed estimator (SAE 2002-01-1588, "Speed estimator",
+r"""Seed 001's fuzzy-weighted vehicle-speed estimator (SAE 2002-01-1588, "Speed estimator",
 figure 10): wheel speeds and the integrated acceleration, weighted by fuzzy rules, averaged.
 
 Stage 1, preprocessing (each update, period T):
@@ -27,14 +27,19 @@ speeds are weighted low, because of large wheel slips"):
   (0.5, 1.5, 3.5) m/s^2 (the same partition in both systems);
 * wheel weight (zero-order Sugeno, crisp outputs Zero 0, Low 0.05, Medium 0.3, High 1)::
 
-      Small  & Cruise   -> High      Small  & Moderate -> Medium     Small & Hard -> Low
-      Medium & Cruise   -> Medium    Medium & (Moderate or Hard) -> Low
-      Large             -> Zero
-* integration weight (Low 1, High 20, VeryHigh 1000)::
+      |slip| \ |a|   Cruise   Moderate   Hard
+      Small          High     Medium     Low
+      Medium         Medium   Low        Low
+      Large          Zero     Zero       Zero
+* integration weight (LowInt 1, HighInt 20, VeryHighInt 1000)::
 
-      Cruise & min slip Small -> Low        Moderate & min slip Small -> High
-      Hard -> VeryHigh                      min slip Medium -> High
-      min slip Large -> VeryHigh (every wheel slips: only the integral is left)
+      |a| \ min |slip|   Small        Medium       Large
+      Cruise             LowInt       HighInt      VeryHighInt
+      Moderate           HighInt      HighInt      VeryHighInt
+      Hard               VeryHighInt  VeryHighInt  VeryHighInt
+
+  (cruise and every wheel rolling: the wheels; hard acceleration or every wheel slipping:
+  the integral; the product AND blends neighbouring cells.)
 
 A limit of this rule base (the slip is measured against the previous estimate): once the
 estimate has drifted far enough from every wheel, every wheel reads as slipping and the
@@ -65,22 +70,19 @@ import numpy as np
 
 from controllers.common.fuzzy import Partition, RuleSurface, SugenoDesign, infer, simpful_system
 from controllers.estimators.speed.measurements import WheelModel, body_acceleration, cg_speeds
-from vehsim.ecu_api import PluginContext, RateOptions, Signal, param
+from vehsim.ecu_api import ConfigError, PluginContext, RateOptions, Signal, param
 
-WHEEL_RULES = (
-    "IF (SLIP IS Small) AND (ACC IS Cruise) THEN (W IS High)",
-    "IF (SLIP IS Small) AND (ACC IS Moderate) THEN (W IS Medium)",
-    "IF (SLIP IS Small) AND (ACC IS Hard) THEN (W IS Low)",
-    "IF (SLIP IS Medium) AND (ACC IS Cruise) THEN (W IS Medium)",
-    "IF (SLIP IS Medium) AND ((ACC IS Moderate) OR (ACC IS Hard)) THEN (W IS Low)",
-    "IF (SLIP IS Large) THEN (W IS Zero)",
+# Table 3 as designed here (the seed's did not survive extraction). Rows: the first input's
+# terms, columns: the second's.
+WHEEL_TABLE = (              # slip \ acceleration:  Cruise    Moderate   Hard
+    ("High", "Medium", "Low"),                      # Small
+    ("Medium", "Low", "Low"),                       # Medium
+    ("Zero", "Zero", "Zero"),                       # Large
 )
-INTEGRAL_RULES = (
-    "IF (ACC IS Cruise) AND (SLIPMIN IS Small) THEN (WINT IS LowInt)",
-    "IF (ACC IS Moderate) AND (SLIPMIN IS Small) THEN (WINT IS HighInt)",
-    "IF (ACC IS Hard) THEN (WINT IS VeryHighInt)",
-    "IF (SLIPMIN IS Medium) THEN (WINT IS HighInt)",
-    "IF (SLIPMIN IS Large) THEN (WINT IS VeryHighInt)",
+INTEGRAL_TABLE = (           # acceleration \ min slip: Small   Medium      Large
+    ("LowInt", "HighInt", "VeryHighInt"),           # Cruise
+    ("HighInt", "HighInt", "VeryHighInt"),          # Moderate
+    ("VeryHighInt", "VeryHighInt", "VeryHighInt"),  # Hard
 )
 
 
@@ -106,8 +108,6 @@ class FuzzySpeedOptions(RateOptions):
                            doc="tabulated rule surface, or simpful called every update")
 
     def validate(self, source, prefix):
-        from vehsim.errors import ConfigError
-
         for name in ("slip_breakpoints", "accel_breakpoints"):
             p = getattr(self, name)
             if not p[0] < p[1] < p[2]:
@@ -120,10 +120,10 @@ def designs(o: FuzzySpeedOptions) -> tuple[SugenoDesign, SugenoDesign]:
     slip_min = Partition("SLIPMIN", ("Small", "Medium", "Large"), o.slip_breakpoints, 1.0)
     acc = Partition("ACC", ("Cruise", "Moderate", "Hard"), o.accel_breakpoints, 100.0)
     wheel = SugenoDesign((slip, acc), "W", tuple(zip(("Zero", "Low", "Medium", "High"), o.wheel_weights)),
-                         WHEEL_RULES)
+                         WHEEL_TABLE)
     integral = SugenoDesign((acc, slip_min), "WINT",
                             tuple(zip(("LowInt", "HighInt", "VeryHighInt"), o.integral_weights)),
-                            INTEGRAL_RULES)
+                            INTEGRAL_TABLE)
     return wheel, integral
 
 
