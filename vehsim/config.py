@@ -4,6 +4,11 @@ Parameters are frozen dataclasses whose fields carry their unit and allowed rang
 ``metadata`` (see :func:`param`). :func:`from_mapping` builds one from a TOML table and
 rejects unknown keys, wrong types and out-of-range values with a :class:`ConfigError`
 that names the file, the dotted field path, the value and what is allowed.
+
+Field types: numbers, bool, str, dict, ``X | None``, nested dataclasses, tuples
+(``tuple[float, float]`` a fixed-length array, ``tuple[X, ...]`` any length), ``Literal``
+values, and tagged unions ``A | B``: dataclasses that each have a ``Literal`` field (the
+tag, e.g. ``kind: Literal["step"]``), chosen by the tag's value in the table.
 """
 
 from __future__ import annotations
@@ -22,14 +27,39 @@ from vehsim.errors import ConfigError
 T = TypeVar("T")
 
 
+class _Missing:
+    """The value of a required key that is absent (shown as <missing> in messages)."""
+
+    def __repr__(self) -> str:
+        return "<missing>"
+
+
+MISSING = _Missing()
+
+
 def param(default: Any = dataclasses.MISSING, *, unit: str = "", lo: float | None = None,
-          hi: float | None = None, lo_open: bool = False, choices: tuple | None = None,
-          doc: str = "") -> Any:
-    """A dataclass field with unit, allowed range [lo, hi] (or (lo, hi] if lo_open) and doc."""
-    meta = {"unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices, "doc": doc}
+          hi: float | None = None, lo_open: bool = False, hi_open: bool = False,
+          finite: bool = True, choices: tuple | None = None, key: str | None = None,
+          single: bool = False, min_items: int = 0, doc: str = "") -> Any:
+    """A dataclass field with unit, allowed range [lo, hi] (``lo_open``/``hi_open``: open at
+    that end), ``choices`` for strings, and doc.
+
+    ``finite=False`` also admits +-inf (within the range); NaN is never admitted. ``key``
+    is the TOML key when it cannot be the field's name (``class``). For arrays
+    (``tuple[X, ...]``): ``min_items``, and ``single``: a lone table stands for an array of
+    one (``[height]`` as well as ``[[height]]``). Range and unit apply to every element.
+    """
+    meta = {"unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open,
+            "finite": finite, "choices": choices, "key": key, "single": single,
+            "min_items": min_items, "doc": doc}
     if isinstance(default, (list, dict, set)):
         raise TypeError("mutable default; use a tuple")
     return dataclasses.field(default=default, metadata=meta)
+
+
+def field_path(prefix: str, key: str) -> str:
+    """The dotted path of ``key`` in the table at ``prefix`` ("" at the top)."""
+    return f"{prefix}.{key}" if prefix else key
 
 
 def load_toml(path: Path) -> dict:
@@ -46,10 +76,12 @@ def load_toml(path: Path) -> dict:
 
 def _describe_range(meta: Mapping) -> str:
     lo, hi, unit = meta.get("lo"), meta.get("hi"), meta.get("unit") or ""
-    left = "(" if meta.get("lo_open") else "["
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f"allowed {left}{lo_s}, {hi_s}] {unit}".rstrip()
+    finite = meta.get("finite", True)  # then an unbounded end is open: (-inf, inf)
+    left = "(" if meta.get("lo_open") or (lo is None and finite) else "["
+    right = ")" if meta.get("hi_open") or (hi is None and finite) else "]"
+    lo_s = "-inf" if lo is None else (str(lo) if isinstance(lo, int) else f"{lo:g}")
+    hi_s = "inf" if hi is None else (str(hi) if isinstance(hi, int) else f"{hi:g}")
+    return f"allowed {left}{lo_s}, {hi_s}{right} {unit}".rstrip()
 
 
 def _check_number(value: Any, kind: type, where: str, source, meta: Mapping) -> float | int:
@@ -57,17 +89,47 @@ def _check_number(value: Any, kind: type, where: str, source, meta: Mapping) -> 
         raise ConfigError(source, where, value, f"must be a number ({_describe_range(meta)})")
     if kind is int:
         if isinstance(value, float) and not value.is_integer():
-            raise ConfigError(source, where, value, "must be a whole number")
+            raise ConfigError(source, where, value, f"must be a whole number ({_describe_range(meta)})")
         value = int(value)
     else:
         value = float(value)
-    if not math.isfinite(value):
+    if math.isnan(value) or (math.isinf(value) and meta.get("finite", True)):
         raise ConfigError(source, where, value, "must be finite")
     lo, hi = meta.get("lo"), meta.get("hi")
     below = lo is not None and (value <= lo if meta.get("lo_open") else value < lo)
-    if below or (hi is not None and value > hi):
+    above = hi is not None and (value >= hi if meta.get("hi_open") else value > hi)
+    if below or above:
         raise ConfigError(source, where, value, _describe_range(meta))
     return value
+
+
+def _tag(cls: type) -> tuple[str, tuple]:
+    """The tag of a tagged-union member: its Literal field's name and values."""
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        if typing.get_origin(hints[f.name]) is typing.Literal:
+            return f.metadata.get("key") or f.name, typing.get_args(hints[f.name])
+    raise TypeError(f"{cls.__name__} is in a tagged union but has no Literal field")
+
+
+def _literal_index(value: Any, allowed: tuple) -> int | None:
+    """Position of ``value`` in ``allowed``, of the same type (True is not 1), or None."""
+    return next((i for i, a in enumerate(allowed) if type(a) is type(value) and a == value), None)
+
+
+def _convert_tagged(value: Any, members: list[type], where: str, source) -> Any:
+    """A table of one of the dataclasses ``members``, picked by the value of their tag."""
+    if not isinstance(value, Mapping):
+        raise ConfigError(source, where, value, "must be a table")
+    key = _tag(members[0])[0]
+    choices = [(v, m) for m in members for v in _tag(m)[1]]  # (tag value, member)
+    allowed = "must be one of " + ", ".join(str(v) for v, _ in choices)
+    if key not in value:
+        raise ConfigError(source, field_path(where, key), MISSING, f"required field is missing; {allowed}")
+    i = _literal_index(value[key], tuple(v for v, _ in choices))
+    if i is None:
+        raise ConfigError(source, field_path(where, key), value[key], allowed)
+    return from_mapping(choices[i][1], value, source, where)
 
 
 def _convert(value: Any, hint: Any, where: str, source, meta: Mapping) -> Any:
@@ -76,20 +138,38 @@ def _convert(value: Any, hint: Any, where: str, source, meta: Mapping) -> Any:
         args = [a for a in typing.get_args(hint) if a is not type(None)]
         if value is None:
             return None
+        if len(args) > 1 and all(dataclasses.is_dataclass(a) for a in args):
+            return _convert_tagged(value, args, where, source)
         return _convert(value, args[0], where, source, meta)
+    if origin is typing.Literal:
+        allowed = typing.get_args(hint)
+        if _literal_index(value, allowed) is None:
+            raise ConfigError(source, where, value, f"must be one of {', '.join(map(str, allowed))}")
+        return value
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, Mapping):
-            raise ConfigError(source, where, value, f"must be a table of {hint.__name__} fields")
+            raise ConfigError(source, where, value, f"must be {_describe(hint, meta)}")
         return from_mapping(hint, value, source, where)
     if origin is tuple:
         args = typing.get_args(hint)
+        item_meta = {**meta, "single": False, "min_items": 0}  # those are the array's own
+        if len(args) == 2 and args[1] is Ellipsis:
+            if meta.get("single") and isinstance(value, Mapping):
+                return (_convert(value, args[0], where, source, item_meta),)
+            if not isinstance(value, (list, tuple)):
+                raise ConfigError(source, where, value,
+                                  "must be a table or an array of tables" if meta.get("single") else "must be an array")
+            if len(value) < meta.get("min_items", 0):
+                doc = f" ({meta['doc']})" if meta.get("doc") else ""
+                raise ConfigError(source, where, value, f"must be an array of at least {meta['min_items']} items{doc}")
+            return tuple(_convert(v, args[0], f"{where}[{i}]", source, item_meta) for i, v in enumerate(value))
         if not isinstance(value, (list, tuple)):
             raise ConfigError(source, where, value, "must be an array")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(v, args[0], f"{where}[{i}]", source, meta) for i, v in enumerate(value))
         if len(value) != len(args):
-            raise ConfigError(source, where, value, f"must be an array of {len(args)} values")
-        return tuple(_convert(v, a, f"{where}[{i}]", source, meta) for i, (v, a) in enumerate(zip(value, args)))
+            doc = f": {meta['doc']}" if meta.get("doc") else ""
+            raise ConfigError(source, where, value, f"must be an array of {len(args)} values{doc}")
+        return tuple(_convert(v, a, f"{where}[{i}]", source, item_meta)
+                     for i, (v, a) in enumerate(zip(value, args)))
     if hint is float or hint is int:
         return _check_number(value, hint, where, source, meta)
     if hint is bool:
@@ -110,21 +190,41 @@ def _convert(value: Any, hint: Any, where: str, source, meta: Mapping) -> Any:
     return value
 
 
+def _describe(hint: Any, meta: Mapping) -> str:
+    """What a field takes, for the message about its missing value."""
+    if dataclasses.is_dataclass(hint):
+        return "a table with keys " + ", ".join(f.metadata.get("key") or f.name for f in dataclasses.fields(hint))
+    if typing.get_origin(hint) is typing.Literal:
+        return "one of " + ", ".join(map(str, typing.get_args(hint)))
+    if hint in (float, int):
+        return _describe_range(meta)
+    if meta.get("choices"):
+        return "one of " + ", ".join(map(str, meta["choices"]))
+    return meta.get("doc") or ""
+
+
 def from_mapping(cls: type[T], data: Mapping, source: str | Path | None = None, prefix: str = "") -> T:
-    """Build the frozen dataclass ``cls`` from ``data``, validating every field."""
+    """Build the frozen dataclass ``cls`` from ``data``, validating every field.
+
+    After the fields, ``cls.validate(source, prefix)`` runs if it exists (cross-field checks).
+    """
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    fields = {f.metadata.get("key") or f.name: f for f in dataclasses.fields(cls) if f.init}
     for key in data:
         if key not in fields:
-            where = f"{prefix}.{key}" if prefix else key
-            raise ConfigError(source, where, data[key], f"unknown key; allowed: {', '.join(fields)}")
+            tag = [f"{k} \"{data[k]}\"" for k, f in fields.items()
+                   if k in data and typing.get_origin(hints[f.name]) is typing.Literal]
+            what = f" for {tag[0]}" if tag else ""
+            raise ConfigError(source, field_path(prefix, key), data[key],
+                              f"unknown key{what}; allowed: {', '.join(fields)}")
     kwargs = {}
-    for name, f in fields.items():
-        where = f"{prefix}.{name}" if prefix else name
-        if name in data:
-            kwargs[name] = _convert(data[name], hints[name], where, source, f.metadata)
+    for key, f in fields.items():
+        where = field_path(prefix, key)
+        if key in data:
+            kwargs[f.name] = _convert(data[key], hints[f.name], where, source, f.metadata)
         elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            raise ConfigError(source, where, None, "required field is missing")
+            what = _describe(hints[f.name], f.metadata)
+            raise ConfigError(source, where, MISSING, "required field is missing" + (f"; {what}" if what else ""))
     obj = cls(**kwargs)
     check = getattr(obj, "validate", None)
     if check is not None:
