@@ -91,6 +91,118 @@ def _dynamic_tyre(model, tyre_p, dyn_p, state, advance, n, fz, mu, vx, vy, omega
     return fx, fy, mx, my, mz, damping
 
 
+# The sections of tyre_kernel below are inlined into it in numba's IR (inline="always"), so
+# splitting it costs no calls and no refcounting of the arrays they are handed.
+@numba.njit(cache=True, inline="always")
+def _contact_frame(zr, dzdx, dzdy, cz, ax_, ay_, az_):
+    """The road plane under a wheel and the wheel's contact frame (module docstring of
+    :mod:`vehsim.plant`), from the road height ``zr`` and slopes under the centre, the
+    centre's height ``cz`` and the spin axis a.
+
+    Returns (n, gamma, loaded radius, contact point p relative to the centre, heading x_w,
+    lateral y_w), the vectors as world components.
+    """
+    inv = 1.0 / math.sqrt(dzdx * dzdx + dzdy * dzdy + 1.0)
+    nx, ny, nz = -dzdx * inv, -dzdy * inv, inv
+    dist = (cz - zr) * nz  # centre to road plane along n
+    sin_g = ax_ * nx + ay_ * ny + az_ * nz
+    sin_g = min(max(sin_g, -0.99), 0.99)
+    gamma = math.asin(sin_g)
+    cos_g = math.sqrt(1.0 - sin_g * sin_g)
+    loaded_radius = dist / cos_g
+    # Contact point relative to the centre: loaded radius along the wheel plane's downward
+    # radial direction -(n - (n.a) a).
+    dx_, dy_, dz_ = -(nx - sin_g * ax_), -(ny - sin_g * ay_), -(nz - sin_g * az_)
+    s = loaded_radius / math.sqrt(dx_ * dx_ + dy_ * dy_ + dz_ * dz_)
+    px, py, pz = dx_ * s, dy_ * s, dz_ * s
+    # Heading x_w = a x n, lateral y_w = n x x_w (both in the road plane).
+    xwx, xwy, xwz = ay_ * nz - az_ * ny, az_ * nx - ax_ * nz, ax_ * ny - ay_ * nx
+    s = 1.0 / math.sqrt(xwx * xwx + xwy * xwy + xwz * xwz)
+    xwx, xwy, xwz = xwx * s, xwy * s, xwz * s
+    ywx, ywy, ywz = ny * xwz - nz * xwy, nz * xwx - nx * xwz, nx * xwy - ny * xwx
+    return nx, ny, nz, gamma, loaded_radius, px, py, pz, xwx, xwy, xwz, ywx, ywy, ywz
+
+
+@numba.njit(cache=True, inline="always")
+def _tyre_forces(tyre_p, dyn_p, state, advance, fpar, i, fz, mu, kappa, alpha, gamma, vx, vy, omega, re,
+                 loaded_radius, vx_den, out, dyn_out):
+    """Tyre forces and moments of wheel ``i`` in its contact frame (fx, fy, mx, my, mz) and the
+    spin damping D = -dT/domega: the dynamic model of F_TYRE_MODEL, else the steady Magic
+    Formula (nothing without load). ``state`` is the wheel's dynamic tyre state."""
+    model = int(fpar[F_TYRE_MODEL])
+    pressure = fpar[F_PRESSURE]
+    use_mode = int(fpar[F_USE_MODE])
+    if model != TM_MF:
+        return _dynamic_tyre(model, tyre_p, dyn_p, state, advance, int(fpar[F_N_TSTATE]), fz, mu / fpar[F_MU_TEST],
+                             vx, vy, omega, re, gamma * fpar[F_CAMBER], fpar[F_MIRROR + i], loaded_radius,
+                             pressure, use_mode, fpar, out, dyn_out)
+    if not fz > 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    # A wheel on the other side than the file's is the mirror image: alpha, gamma,
+    # Fy, Mx and Mz change sign (as TYRESIDE is handled in ADAMS/MF-Tyre).
+    side = fpar[F_MIRROR + i]
+    scale = mu / fpar[F_MU_TEST]
+    steady_state(tyre_p, fz, kappa, side * alpha, side * gamma * fpar[F_CAMBER], 0.0, vx,
+                 pressure, omega, scale, scale, use_mode, out)
+    # -dT/domega of the tyre torque -Rl Fx, with dkappa/domega = Re / vx_den.
+    spin_damping = max(loaded_radius * re * out[OUT_DFX_DKAPPA] / vx_den, 0.0)
+    return (out[OUT_FX], side * out[OUT_FY], side * out[OUT_MX], out[OUT_MY], side * out[OUT_MZ],
+            spin_damping)
+
+
+@numba.njit(cache=True, inline="always")
+def _chassis_truth(xmat, cvel, com, chassis, road_f, road_h, road_p, row):
+    """Chassis position, attitude (Z-Y-X Euler) and velocities in the chassis frame into ``row``,
+    with the scratch slots for the accelerometer (R[2, 0:2]) and the clearance check."""
+    r00, r01, r02 = xmat[chassis, 0], xmat[chassis, 1], xmat[chassis, 2]
+    r10, r11, r12 = xmat[chassis, 3], xmat[chassis, 4], xmat[chassis, 5]
+    r20, r21, r22 = xmat[chassis, 6], xmat[chassis, 7], xmat[chassis, 8]
+    row[_X], row[_Y], row[_Z] = com[0], com[1], com[2]
+    row[R_GRAVITY_X], row[R_GRAVITY_Y] = r20, r21
+    row[R_CLEARANCE] = com[2] - road_at(road_f, road_h, road_p, com[0], com[1])[0]
+    row[_YAW] = math.atan2(r10, r00)
+    row[_PITCH] = math.asin(min(max(-r20, -1.0), 1.0))
+    row[_ROLL] = math.atan2(r21, r22)
+    vwx, vwy, vwz = cvel[chassis, 3], cvel[chassis, 4], cvel[chassis, 5]
+    wwx, wwy, wwz = cvel[chassis, 0], cvel[chassis, 1], cvel[chassis, 2]
+    vx = r00 * vwx + r10 * vwy + r20 * vwz
+    vy = r01 * vwx + r11 * vwy + r21 * vwz
+    row[_VX], row[_VY] = vx, vy
+    row[_VZ] = r02 * vwx + r12 * vwy + r22 * vwz
+    row[_P] = r00 * wwx + r10 * wwy + r20 * wwz
+    row[_Q] = r01 * wwx + r11 * wwy + r21 * wwz
+    row[_R] = r02 * wwx + r12 * wwy + r22 * wwz
+    speed = math.sqrt(vx * vx + vy * vy)
+    row[_SPEED] = speed
+    row[_BETA] = math.atan2(vy, vx) if speed > 0.1 else 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _aero_drag(xpos, xmat, cvel, com, chassis, fpar, xfrc):
+    """Aerodynamic drag against the horizontal velocity, on a line fpar[F_AERO_H] above the
+    CG, as a wrench at the chassis COM into ``xfrc``."""
+    r00, r01, r02 = xmat[chassis, 0], xmat[chassis, 1], xmat[chassis, 2]
+    r10, r11, r12 = xmat[chassis, 3], xmat[chassis, 4], xmat[chassis, 5]
+    r20, r21, r22 = xmat[chassis, 6], xmat[chassis, 7], xmat[chassis, 8]
+    vwx, vwy = cvel[chassis, 3], cvel[chassis, 4]
+    vh = math.sqrt(vwx * vwx + vwy * vwy)
+    k = fpar[F_AERO_K] * vh
+    fax, fay = -k * vwx, -k * vwy
+    # Lever from the chassis COM (where xfrc acts) to the drag line: the total CG plus
+    # F_AERO_H along the chassis z axis.
+    hz = fpar[F_AERO_H]
+    sx, sy, sz = fpar[F_SPRUNG_COM], fpar[F_SPRUNG_COM + 1], fpar[F_SPRUNG_COM + 2]
+    lx = com[0] - xpos[chassis, 0] + r02 * hz - (r00 * sx + r01 * sy + r02 * sz)
+    ly = com[1] - xpos[chassis, 1] + r12 * hz - (r10 * sx + r11 * sy + r12 * sz)
+    lz = com[2] - xpos[chassis, 2] + r22 * hz - (r20 * sx + r21 * sy + r22 * sz)
+    xfrc[chassis, 0] = fax
+    xfrc[chassis, 1] = fay
+    xfrc[chassis, 2] = 0.0
+    xfrc[chassis, 3] = -lz * fay
+    xfrc[chassis, 4] = lz * fax
+    xfrc[chassis, 5] = lx * fay - ly * fax
+
+
 @numba.njit(cache=True)
 def tyre_kernel(xpos, xmat, cvel, subtree_com, qpos, qvel, xfrc, qfrc_passive, dof_damping, idx,
                 tyre_p, road_f, road_h, road_p, fpar, dyn_p, tstate, advance, row, out, dyn_out):
@@ -123,8 +235,6 @@ def tyre_kernel(xpos, xmat, cvel, subtree_com, qpos, qvel, xfrc, qfrc_passive, d
     """
     chassis = idx[I_CHASSIS]
     com = subtree_com[chassis]
-    mu_test = fpar[F_MU_TEST]
-    use_mode = int(fpar[F_USE_MODE])
     pressure = fpar[F_PRESSURE]
     vx_floor = 0.1 * fpar[F_VXLOW]
     for i in range(4):
@@ -142,24 +252,8 @@ def tyre_kernel(xpos, xmat, cvel, subtree_com, qpos, qvel, xfrc, qfrc_passive, d
         kx, ky, kz = cvel[kb, 0], cvel[kb, 1], cvel[kb, 2]
 
         zr, dzdx, dzdy, mu = road_at(road_f, road_h, road_p, cx, cy)
-        inv = 1.0 / math.sqrt(dzdx * dzdx + dzdy * dzdy + 1.0)
-        nx, ny, nz = -dzdx * inv, -dzdy * inv, inv
-        dist = (cz - zr) * nz  # centre to road plane along n
-        sin_g = ax_ * nx + ay_ * ny + az_ * nz
-        sin_g = min(max(sin_g, -0.99), 0.99)
-        gamma = math.asin(sin_g)
-        cos_g = math.sqrt(1.0 - sin_g * sin_g)
-        loaded_radius = dist / cos_g
-        # Contact point relative to the centre: loaded radius along the wheel plane's downward
-        # radial direction -(n - (n.a) a).
-        dx_, dy_, dz_ = -(nx - sin_g * ax_), -(ny - sin_g * ay_), -(nz - sin_g * az_)
-        s = loaded_radius / math.sqrt(dx_ * dx_ + dy_ * dy_ + dz_ * dz_)
-        px, py, pz = dx_ * s, dy_ * s, dz_ * s
-        # Heading x_w = a x n, lateral y_w = n x x_w (both in the road plane).
-        xwx, xwy, xwz = ay_ * nz - az_ * ny, az_ * nx - ax_ * nz, ax_ * ny - ay_ * nx
-        s = 1.0 / math.sqrt(xwx * xwx + xwy * xwy + xwz * xwz)
-        xwx, xwy, xwz = xwx * s, xwy * s, xwz * s
-        ywx, ywy, ywz = ny * xwz - nz * xwy, nz * xwx - nx * xwz, nx * xwy - ny * xwx
+        nx, ny, nz, gamma, loaded_radius, px, py, pz, xwx, xwy, xwz, ywx, ywy, ywz = _contact_frame(
+            zr, dzdx, dzdy, cz, ax_, ay_, az_)
         # Slip velocities of the contact point moving with the carrier (TYDEX point C):
         # body roll and pitch rates move it relative to the centre.
         vpx = vcx + ky * pz - kz * py
@@ -183,25 +277,9 @@ def tyre_kernel(xpos, xmat, cvel, subtree_com, qpos, qvel, xfrc, qfrc_passive, d
         vx_den = vx if abs(vx) >= vx_floor else math.copysign(vx_floor, vx)
         kappa = (omega * re - vx) / vx_den
         alpha = math.atan2(vy, abs(vx))
-        fx = fy = mx = my = mz = 0.0
-        spin_damping = 0.0
-        model = int(fpar[F_TYRE_MODEL])
-        if model != TM_MF:
-            fx, fy, mx, my, mz, spin_damping = _dynamic_tyre(
-                model, tyre_p, dyn_p, tstate[i], advance, int(fpar[F_N_TSTATE]), fz, mu / mu_test,
-                vx, vy, omega, re, gamma * fpar[F_CAMBER], fpar[F_MIRROR + i], loaded_radius,
-                pressure, use_mode, fpar, out, dyn_out)
-        elif fz > 0.0:
-            # A wheel on the other side than the file's is the mirror image: alpha, gamma,
-            # Fy, Mx and Mz change sign (as TYRESIDE is handled in ADAMS/MF-Tyre).
-            side = fpar[F_MIRROR + i]
-            scale = mu / mu_test
-            steady_state(tyre_p, fz, kappa, side * alpha, side * gamma * fpar[F_CAMBER], 0.0, vx,
-                         pressure, omega, scale, scale, use_mode, out)
-            fx, my = out[OUT_FX], out[OUT_MY]
-            fy, mx, mz = side * out[OUT_FY], side * out[OUT_MX], side * out[OUT_MZ]
-            # -dT/domega of the tyre torque -Rl Fx, with dkappa/domega = Re / vx_den.
-            spin_damping = max(loaded_radius * re * out[OUT_DFX_DKAPPA] / vx_den, 0.0)
+        fx, fy, mx, my, mz, spin_damping = _tyre_forces(
+            tyre_p, dyn_p, tstate[i], advance, fpar, i, fz, mu, kappa, alpha, gamma, vx, vy, omega, re,
+            loaded_radius, vx_den, out, dyn_out)
         dof = idx[I_SPIN_DOF + i]
         qfrc_passive[dof] += dof_damping[dof] * qvel[dof]  # undo MuJoCo's explicit damper torque
         # The implicit step adds dt D to the wheel's inertia for sustained spin accelerations;
@@ -236,46 +314,8 @@ def tyre_kernel(xpos, xmat, cvel, subtree_com, qpos, qvel, xfrc, qfrc_passive, d
         sq = idx[I_STEER_QPOS + i]
         row[_W_STEER + i] = qpos[sq] if sq >= 0 else 0.0
 
-    # Chassis attitude (Z-Y-X Euler) and velocities in the chassis frame.
-    r00, r01, r02 = xmat[chassis, 0], xmat[chassis, 1], xmat[chassis, 2]
-    r10, r11, r12 = xmat[chassis, 3], xmat[chassis, 4], xmat[chassis, 5]
-    r20, r21, r22 = xmat[chassis, 6], xmat[chassis, 7], xmat[chassis, 8]
-    row[_X], row[_Y], row[_Z] = com[0], com[1], com[2]
-    row[R_GRAVITY_X], row[R_GRAVITY_Y] = r20, r21
-    row[R_CLEARANCE] = com[2] - road_at(road_f, road_h, road_p, com[0], com[1])[0]
-    row[_YAW] = math.atan2(r10, r00)
-    row[_PITCH] = math.asin(min(max(-r20, -1.0), 1.0))
-    row[_ROLL] = math.atan2(r21, r22)
-    vwx, vwy, vwz = cvel[chassis, 3], cvel[chassis, 4], cvel[chassis, 5]
-    wwx, wwy, wwz = cvel[chassis, 0], cvel[chassis, 1], cvel[chassis, 2]
-    vx = r00 * vwx + r10 * vwy + r20 * vwz
-    vy = r01 * vwx + r11 * vwy + r21 * vwz
-    row[_VX], row[_VY] = vx, vy
-    row[_VZ] = r02 * vwx + r12 * vwy + r22 * vwz
-    row[_P] = r00 * wwx + r10 * wwy + r20 * wwz
-    row[_Q] = r01 * wwx + r11 * wwy + r21 * wwz
-    row[_R] = r02 * wwx + r12 * wwy + r22 * wwz
-    speed = math.sqrt(vx * vx + vy * vy)
-    row[_SPEED] = speed
-    row[_BETA] = math.atan2(vy, vx) if speed > 0.1 else 0.0
-
-    # Aerodynamic drag against the horizontal velocity, on a line fpar[F_AERO_H] above the CG.
-    vh = math.sqrt(vwx * vwx + vwy * vwy)
-    k = fpar[F_AERO_K] * vh
-    fax, fay = -k * vwx, -k * vwy
-    # Lever from the chassis COM (where xfrc acts) to the drag line: the total CG plus
-    # F_AERO_H along the chassis z axis.
-    hz = fpar[F_AERO_H]
-    sx, sy, sz = fpar[F_SPRUNG_COM], fpar[F_SPRUNG_COM + 1], fpar[F_SPRUNG_COM + 2]
-    lx = com[0] - xpos[chassis, 0] + r02 * hz - (r00 * sx + r01 * sy + r02 * sz)
-    ly = com[1] - xpos[chassis, 1] + r12 * hz - (r10 * sx + r11 * sy + r12 * sz)
-    lz = com[2] - xpos[chassis, 2] + r22 * hz - (r20 * sx + r21 * sy + r22 * sz)
-    xfrc[chassis, 0] = fax
-    xfrc[chassis, 1] = fay
-    xfrc[chassis, 2] = 0.0
-    xfrc[chassis, 3] = -lz * fay
-    xfrc[chassis, 4] = lz * fax
-    xfrc[chassis, 5] = lx * fay - ly * fax
+    _chassis_truth(xmat, cvel, com, chassis, road_f, road_h, road_p, row)
+    _aero_drag(xpos, xmat, cvel, com, chassis, fpar, xfrc)
 
 
 @numba.njit(cache=True)
