@@ -229,6 +229,16 @@ def pure_fy(p, fz, alpha, alpha_s, gamma_s, vx, dfz, dpi, lmuy, phi, epsilong,
 # Combined slip
 # --------------------------------------------------------------------------
 @mf_section
+def cosine_weight(b, c, e, slip, shift):
+    """The combined-slip weighting function G = cos(C atan(B s - E (B s - atan(B s)))) at the
+    shifted slip s = ``slip``, divided by its value at s = ``shift`` (4.E51/4.E52, 4.E59/4.E60)."""
+    x0 = b * shift
+    g0 = math.cos(c * math.atan(x0 - e * (x0 - math.atan(x0))))
+    x = b * slip
+    return math.cos(c * math.atan(x - e * (x - math.atan(x)))) / g0
+
+
+@mf_section
 def gxa_weight(p, kappa, alpha_s, gamma_s, dfz, limits):
     """Combined-slip weighting Gxa of Fx (4.E51-4.E57); Fx = Gxa Fx0 (4.E50)."""
     cxa = p[RCX1]                                                                        # (4.E55)
@@ -238,10 +248,7 @@ def gxa_weight(p, kappa, alpha_s, gamma_s, dfz, limits):
     shxa = p[RHX1]                                                                       # (4.E57)
     bxa = (p[RBX1] + p[RBX3] * gamma_s * gamma_s) * math.cos(math.atan(p[RBX2] * kappa)) * p[LXAL]  # (4.E54)
     alphas = alpha_s + shxa                                                              # (4.E53)
-    x0 = bxa * shxa
-    gxa0 = math.cos(cxa * math.atan(x0 - exa * (x0 - math.atan(x0))))                    # (4.E52)
-    xx = bxa * alphas
-    return math.cos(cxa * math.atan(xx - exa * (xx - math.atan(xx)))) / gxa0             # (4.E51)
+    return cosine_weight(bxa, cxa, exa, alphas, shxa)                                    # (4.E51, 4.E52)
 
 
 @mf_jit
@@ -255,10 +262,7 @@ def gyk_weight(p, kappa, alpha_s, gamma_s, dfz, limits):
     byk = ((p[RBY1] + p[RBY4] * gamma_s * gamma_s)
            * math.cos(math.atan(p[RBY2] * (alpha_s - p[RBY3]))) * p[LYKA])               # (4.E62)
     kappas = kappa + shyk                                                                # (4.E61)
-    x0 = byk * shyk
-    gyk0 = math.cos(cyk * math.atan(x0 - eyk * (x0 - math.atan(x0))))                    # (4.E60)
-    x = byk * kappas
-    return math.cos(cyk * math.atan(x - eyk * (x - math.atan(x)))) / gyk0                # (4.E59)
+    return cosine_weight(byk, cyk, eyk, kappas, shyk)                                    # (4.E59, 4.E60)
 
 
 @mf_section
