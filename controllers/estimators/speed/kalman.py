@@ -22,9 +22,11 @@ at 0.8 g: 0.034 against 0.042), hence its relative error e_k in the wheels' nois
 A wheel whose normalised innovation exceeds ``gate`` (it spins or locks beyond what its
 torque explains) is left out of that update; the others update jointly (filterpy's
 ExtendedKalmanFilter with the accepted rows). With every wheel out the filter integrates
-the accelerometer. The radius learns only while every wheel rolls almost freely (small
-|ax| and torque-implied slip): otherwise it is a consider parameter (Schmidt), whose
-variance joins the wheels' noise. From wheels and ax alone it is observable only while the
+the accelerometer. The radius learns only while every wheel rolls almost freely and the car
+runs straight (small |ax|, torque-implied slip and yaw rate: in a corner the left/right
+spread of the wheel speeds, which depends on the radius through r B / (s R), is distorted
+by the load transfer's effect on the effective radii and would teach a wrong radius):
+otherwise it is a consider parameter (Schmidt), whose variance joins the wheels' noise. From wheels and ax alone it is observable only while the
 speed changes; with GNSS (``use_gnss``, when the sensor suite has it) it is observable at
 any speed: the GNSS ground speed is a direct measurement of v (latency bridged with ax).
 """
@@ -52,7 +54,7 @@ class KalmanSpeedOptions(RateOptions):
                                    "what the model leaves out: vy r, pitch, road)")
     offset_walk: float = param(0.002, unit="m/s^2/sqrt(s)", lo=0.0, hi=1.0, doc="q_b: offset random walk")
     radius_walk: float = param(2e-4, unit="1/sqrt(s)", lo=0.0, hi=0.1, doc="q_s: radius-scale random walk")
-    radius_sigma: float = param(0.02, unit="-", lo=0.0, hi=0.5, doc="initial std of the radius scale")
+    radius_sigma: float = param(0.03, unit="-", lo=0.0, hi=0.5, doc="initial std of the radius scale")
     estimate_radius: bool = param(True, doc="false: the radius scale stays 1 (the calibration's radii)")
     wheel_noise: float = param(0.05, unit="rad/s", lo=1e-5, hi=10.0, doc="sigma_w: wheel-speed sensor noise")
     slip_sigma: float = param(0.003, unit="-", lo=0.0, hi=1.0, doc="sigma_k: slip uncertainty of a wheel")
@@ -64,12 +66,16 @@ class KalmanSpeedOptions(RateOptions):
     radius_learning_accel: float = param(2.0, unit="m/s^2", lo=0.0, hi=50.0,
                                          doc="the radius learns only below this |ax| ...")
     radius_learning_slip: float = param(0.01, unit="-", lo=0.0, hi=1.0,
-                                        doc="... and this torque-implied |slip| on every wheel")
+                                        doc="... and this torque-implied |slip| on every wheel ...")
+    radius_learning_yaw_rate: float = param(0.03, unit="rad/s", lo=0.0, hi=10.0,
+                                            doc="... and this |yaw rate| (straight driving)")
     reacquire_time: float = param(0.5, unit="s", lo=0.0, hi=60.0,
                                   doc="every wheel gated out this long while they agree with each "
                                       "other: the estimate has drifted, restart it from the wheels")
     use_gnss: bool = param(True, doc="use GNSS speed fixes when the sensor suite has GNSS")
     gnss_speed_noise: float = param(0.07, unit="m/s", lo=1e-4, hi=10.0, doc="std of the GNSS speed")
+    gnss_gate: float = param(6.0, unit="-", lo=0.5, hi=1000.0,
+                             doc="normalised innovation that rejects a GNSS speed (multipath)")
 
 
 class KalmanSpeed:
@@ -161,7 +167,8 @@ class KalmanSpeed:
                 self._gated_for = 0.0
             return rows, nis
         learn = (rows.size == 4 and abs(a_m) <= o.radius_learning_accel
-                 and float(np.max(np.abs(kappa))) <= o.radius_learning_slip)
+                 and float(np.max(np.abs(kappa))) <= o.radius_learning_slip
+                 and abs(sensors.yaw_rate) <= o.radius_learning_yaw_rate)
         h_rows, jac_rows = h[rows].reshape(-1, 1), jac[rows]
         update = kf.update if learn and o.estimate_radius else functools.partial(consider_update, kf, S)
         update(z[rows].reshape(-1, 1), lambda x: jac_rows, lambda x: h_rows, R=np.diag(var[rows]))
@@ -173,7 +180,7 @@ class KalmanSpeed:
         o, kf = self.options, self._kf
         fix = sensors.gnss
         z = math.hypot(fix.vx, fix.vy) + a_m * max(t - fix.time, 0.0)
-        if abs(z - kf.x[V, 0]) > o.gate * math.sqrt(kf.P[V, V] + o.gnss_speed_noise ** 2):
+        if abs(z - kf.x[V, 0]) > o.gnss_gate * math.sqrt(kf.P[V, V] + o.gnss_speed_noise ** 2):
             return
         kf.update(np.array([[z]]), _gnss_jacobian, _gnss_hx, R=np.array([[o.gnss_speed_noise ** 2]]))
 
