@@ -83,8 +83,34 @@ def test_tyre_plot(tmp_path):
 
 
 def test_bench_json(capsys):
-    assert main(["bench", "--json", "--duration", "0.5", "--steps", "1000"]) == 0
+    assert main(["bench", "--json", "--duration", "0.5", "--steps", "1000", "--ecu-duration", "1"]) == 0
     result = json.loads(capsys.readouterr().out)
     for key in ("bare_us_per_step", "plant_us_per_step", "step_ratio", "real_time_factor"):
         assert result[key] > 0
     assert result["step_ratio"] == pytest.approx(result["plant_us_per_step"] / result["bare_us_per_step"], rel=1e-2)
+    per = result["ecu_us_per_update"]
+    assert set(per) == {"naive", "fuzzy", "kalman", "slip", "passthrough"}
+    assert all(v["median_us"] > 0 for v in per.values())
+    assert result["fuzzy_simpful_to_surface"] > 1.0
+
+
+def test_info_and_list_describe_plug_ins(capsys):
+    """vehsim info --plugin prints options with defaults, units and ranges, inputs, outputs
+    and signals; vehsim list names every registered plug-in with its outputs."""
+    assert main(["info", "--plugin", "kalman_speed", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    gate = next(o for o in info["options"] if o["name"] == "gate")
+    assert (gate["default"], gate["unit"], gate["allowed"]) == (3.0, "-", "[0.5, 100]")
+    assert [o["name"] for o in info["outputs"]] == ["vx"] and info["outputs"][0]["unit"] == "m/s"
+    assert any(s["name"] == "innovation" and s["per_wheel"] for s in info["signals"])
+    assert main(["info", "--plugin", "wheel_slip"]) == 0
+    text = capsys.readouterr().out
+    assert "inputs:" in text and "vx" in text and "[m/s]" in text
+    assert main(["info", "--plugin", "even_allocation"]) == 0
+    assert "takes ChassisDemand -> produces ActuatorCommand" in capsys.readouterr().out
+    assert main(["list"]) == 0
+    text = capsys.readouterr().out
+    for name in ("fuzzy_speed", "kalman_speed", "naive_speed", "wheel_slip", "passthrough",
+                 "chassis_demand", "even_allocation", "slip_hold"):
+        assert name in text
+    assert main(["info", "--plugin", "nope"]) == 2

@@ -12,6 +12,12 @@ factor is a whole run of the scenario (plug-ins, sensors and 1 kHz recording inc
 files not written) divided into its simulated time. The plant step is also measured with each
 tyre model (steady MF, transient MF, Dahl, LuGre lumped and distributed), as a ratio to the
 steady Magic Formula.
+
+The ECU part runs a scenario with a full stack (default ``speed_estimation_braking``: three
+speed estimators, a slip estimator and the controller) and reports each plug-in's compute
+time per update as recorded in the run (median and mean, us) with that run's real-time
+factor, and the fuzzy inference two ways: simpful called live against the tabulated rule
+surface (``controllers.common.fuzzy``), per call.
 """
 
 from __future__ import annotations
@@ -103,3 +109,39 @@ def bench(scenario_path: Path, duration: float = 20.0, steps: int = 20000, round
         "tyre_models_us_per_step": {m: round(v, 3) for m, v in per_model.items()},
         "tyre_models_ratio_to_mf": {m: round(v / per_model["mf"], 3) for m, v in per_model.items()},
     }
+
+
+def ecu_bench(scenario_path: Path, duration: float | None = None, calls: int = 300) -> dict:
+    """Per-update compute time of each ECU plug-in in a run of ``scenario_path`` [us], the
+    run's real-time factor, and the fuzzy inference cost per call, live against tabulated."""
+    import vehsim
+    from controllers.common.fuzzy import RuleSurface, infer, simpful_system
+    from controllers.estimators.speed.fuzzy import FuzzySpeedOptions, designs
+
+    sc = load_scenario(scenario_path, **{"output.rrd": False, **({"duration": duration} if duration else {})})
+    vehsim.run(sc)                       # warm: kernels, rule surfaces, imports
+    res = vehsim.run(sc)
+    per_update = {}
+    for pid in res.ecu_timing:
+        us = res[f"ecu.{pid}.compute_us"]
+        first = np.flatnonzero(np.r_[True, np.diff(us) != 0] & np.isfinite(us))
+        per_update[pid] = {"median_us": round(float(np.median(us[first])), 1),
+                           "mean_us": round(res.ecu_timing[pid]["compute_us_mean"], 1),
+                           "rate_hz": res.ecu_timing[pid]["rate_hz"]}
+    design = designs(FuzzySpeedOptions())[0]
+    fs, surface = simpful_system(design), RuleSurface(design)
+    xs = np.linspace(0.0, 0.08, calls)
+    t0 = time.perf_counter()
+    for x in xs:
+        infer(fs, design, float(x), 1.0)
+    live = (time.perf_counter() - t0) / calls * 1e6
+    t0 = time.perf_counter()
+    for x in xs:
+        surface(float(x), 1.0)
+    tab = (time.perf_counter() - t0) / calls * 1e6
+    return {"ecu_scenario": sc.name,
+            "ecu_run_real_time_factor": round(res.channels["t"].size * sc.file.plant.dt / res.wall_time, 1),
+            "ecu_us_per_update": per_update,
+            "fuzzy_simpful_us_per_call": round(live, 1),
+            "fuzzy_surface_us_per_call": round(tab, 2),
+            "fuzzy_simpful_to_surface": round(live / tab, 1)}

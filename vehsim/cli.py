@@ -5,7 +5,7 @@
     vehsim info VEHICLE [--json] | vehsim info --plugin NAME [--json]
     vehsim tyre eval TIR --inputs IN.csv --out OUT.csv [--mode 111]
     vehsim tyre plot TIR --out DIR
-    vehsim bench [--json] [--scenario S] [--duration S]
+    vehsim bench [--json] [--scenario S] [--duration S] [--ecu-scenario S] [--no-ecu]
     vehsim validate [--out DIR] [--quick]
     vehsim sweep SCENARIO --grid key.path=v1,v2 [--grid ...] [--jobs N] [--out DIR]
     vehsim compare RUN_DIR... [--out DIR]
@@ -176,9 +176,12 @@ def cmd_tyre(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from vehsim.bench import bench
+    from vehsim.bench import bench, ecu_bench
 
-    _print_mapping(bench(resolve_scenario(args.scenario), duration=args.duration, steps=args.steps), args.json)
+    result = bench(resolve_scenario(args.scenario), duration=args.duration, steps=args.steps)
+    if not args.no_ecu:
+        result |= ecu_bench(resolve_scenario(args.ecu_scenario), duration=args.ecu_duration)
+    _print_mapping(result, args.json)
     return 0
 
 
@@ -339,6 +342,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default="step_steer")
     b.add_argument("--duration", type=float, default=20.0, help="s of the whole-run measurement")
     b.add_argument("--steps", type=int, default=20000, help="steps per step-cost measurement")
+    b.add_argument("--ecu-scenario", default="speed_estimation_braking",
+                   help="scenario whose ECU stack is timed per plug-in (default speed_estimation_braking)")
+    b.add_argument("--ecu-duration", type=float, help="s of the ECU run (default: the scenario's)")
+    b.add_argument("--no-ecu", action="store_true", help="skip the ECU part")
     b.set_defaults(func=cmd_bench)
     return p
 
