@@ -30,7 +30,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from controllers.common.fuzzy import RuleSurface, infer, simpful_system
+from controllers.estimators.speed.fuzzy import FuzzySpeedOptions, designs
 from vehsim import channels as ch
+from vehsim.api import run
 from vehsim.plant import Plant, attached
 from vehsim.scenario import load_scenario
 from vehsim.tyre.models import TYRE_MODELS, TyreChoice, resolve_tyre_model
@@ -43,8 +46,6 @@ def _per_step_us(fn, steps: int) -> float:
 
 
 def bench(scenario_path: Path, duration: float = 20.0, steps: int = 20000, rounds: int = 5) -> dict:
-    import vehsim
-
     sc = load_scenario(scenario_path, duration=duration)
     f = sc.file
     # One plant per tyre model (the scenario's own first), measured in the same rounds.
@@ -78,22 +79,22 @@ def bench(scenario_path: Path, duration: float = 20.0, steps: int = 20000, round
         mujoco.mj_step(plant.model, bare, n)
 
     runners = {m: stepper(p) for m, p in plants.items()}
-    for run in runners.values():
-        run(100)  # compile / warm caches
+    for warm in runners.values():
+        warm(100)  # compile / warm caches
     per = max(steps // rounds, 100)
     bare_us, model_us = [], {m: [] for m in models}
     for _ in range(rounds):
         bare_us.append(_per_step_us(run_bare, per))
-        for m, run in runners.items():
-            model_us[m].append(_per_step_us(run, per))
+        for m, runner in runners.items():
+            model_us[m].append(_per_step_us(runner, per))
     b = statistics.median(bare_us)
     per_model = {m: statistics.median(v) for m, v in model_us.items()}
     p = per_model[models[0]]
 
-    res = vehsim.run(sc)
+    res = run(sc)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        vehsim.run(sc, Path(tmp))
+        run(sc, Path(tmp))
         with_files = time.perf_counter() - t0
     return {
         "scenario": sc.name,
@@ -114,13 +115,9 @@ def bench(scenario_path: Path, duration: float = 20.0, steps: int = 20000, round
 def ecu_bench(scenario_path: Path, duration: float | None = None, calls: int = 300) -> dict:
     """Per-update compute time of each ECU plug-in in a run of ``scenario_path`` [us], the
     run's real-time factor, and the fuzzy inference cost per call, live against tabulated."""
-    import vehsim
-    from controllers.common.fuzzy import RuleSurface, infer, simpful_system
-    from controllers.estimators.speed.fuzzy import FuzzySpeedOptions, designs
-
     sc = load_scenario(scenario_path, **{"output.rrd": False, **({"duration": duration} if duration else {})})
-    vehsim.run(sc)                       # warm: kernels, rule surfaces, imports
-    res = vehsim.run(sc)
+    run(sc)                              # warm: kernels, rule surfaces, imports
+    res = run(sc)
     per_update = {}
     for pid in res.ecu_timing:
         us = res[f"ecu.{pid}.compute_us"]

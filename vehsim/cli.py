@@ -231,7 +231,7 @@ def cmd_search_speed(args) -> int:
 
 
 def cmd_fmvss126(args) -> int:
-    from vehsim.manoeuvres.fmvss126 import run_fmvss126
+    from vehsim.manoeuvres.fmvss126_runner import run_fmvss126
 
     directions = {"both": (1, -1), "left": (1,), "right": (-1,)}[args.directions]
     for option, value in (("--sis-repeats", args.sis_repeats), ("--max-runs", args.max_runs)):

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from vehsim import metrics as mx
+from vehsim.linear import bicycle_model
 
 # Savitzky-Golay derivative of beta: a local quadratic least-squares fit over a centred 50 ms
 # window. Zero phase (offline, both sides of each sample); its gain follows the exact
@@ -54,8 +55,6 @@ def yaw_rate_ref(scenario, ch: dict[str, np.ndarray]) -> YawRateRef | None:
     mu of the road under the CG at the start, delta_f from :func:`front_steer` (NaN, before the
     first ECU update, taken as 0). None without a steering channel or samples.
     """
-    from vehsim.linear import bicycle_model
-
     delta = front_steer(scenario, ch)
     if delta is None or ch["t"].size == 0:
         return None
@@ -71,7 +70,7 @@ def beta_rate(t: np.ndarray, beta: np.ndarray, window: float = BETA_RATE_WINDOW)
     (odd, >= 3 samples) for short records; fewer than 4 samples use np.gradient. Assumes the
     uniform sample time of a run.
     """
-    from scipy.signal import savgol_filter
+    from scipy.signal import savgol_filter   # 2 s to import: only after a run
 
     t = np.asarray(t, dtype=float)
     b = np.unwrap(np.nan_to_num(np.asarray(beta, dtype=float)))

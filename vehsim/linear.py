@@ -38,7 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.common.bicycle import BicycleModel
-from vehsim.tyre.magic_formula import MagicFormulaTyre, cornering_stiffness
+from vehsim.tyre.magic_formula import (MagicFormulaTyre, cornering_stiffness, static_deflection,
+                                       vertical_force)
 from vehsim.vehicle import GRAVITY, VehicleSpec
 
 
@@ -131,8 +132,6 @@ def roll_stiffness(vehicle: VehicleSpec, tyre: MagicFormulaTyre,
     """Front and rear roll stiffness [N m/rad] of the compliant car: springs and anti-roll
     bars (times ``suspension_scale``, 1000 for the plant's ``stiff_suspension``) in series
     with the tyres' vertical stiffness at the static loads."""
-    from vehsim.tyre.magic_formula import static_deflection, vertical_force
-
     loads = vehicle.static_wheel_loads
     out = []
     for i, (axle, b) in enumerate(((vehicle.suspension.front, vehicle.track.front),
@@ -178,8 +177,6 @@ def steady_cornering(vehicle: VehicleSpec, tyre: MagicFormulaTyre, speed: float,
     Fx (equal torques, unequal rolling resistance). No camber, no suspension kinematics,
     no transients (the plant runs with ``plant.tyre_camber = false`` to be compared).
     """
-    from scipy.optimize import fsolve
-
     v = vehicle
     m, iz, h = v.mass.total, v.mass.yaw_inertia, v.mass.cg_height
     lf, lr = v.mass.cg_to_front_axle, v.mass.cg_to_rear_axle
@@ -233,6 +230,8 @@ def steady_cornering(vehicle: VehicleSpec, tyre: MagicFormulaTyre, speed: float,
         res[2] = (fxb.sum() + dx - m * a_x) / (m * GRAVITY)
         res[3:7] = (driven * torque - o["Rl"] * fx + my - iw * ax / o["Re"]) / (m * GRAVITY * 0.1)
         return res, (vy, delta, torque, fz, fx, fy, mz, kappa, alpha)
+
+    from scipy.optimize import fsolve   # 0.8 s to import: only when a steady state is solved
 
     bike = bicycle_model(v, tyre, aligning=True)
     delta0 = (l + bike.understeer_gradient * speed**2) * r / speed

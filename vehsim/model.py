@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from vehsim.errors import ConfigError
 from vehsim.paths import CAR14_XML
 from vehsim.tyre.magic_formula import MagicFormulaTyre, static_deflection
 from vehsim.vehicle import GRAVITY, WHEELS, VehicleSpec
@@ -102,7 +103,6 @@ def build_spec(vehicle: VehicleSpec, tyre: MagicFormulaTyre,
     sprung_iz = (vehicle.mass.yaw_inertia - corner_iz
                  - vehicle.mass.sprung * (geo.sprung_cg[0] ** 2 + geo.sprung_cg[1] ** 2))
     if sprung_iz <= 0.1 * vehicle.mass.yaw_inertia:
-        from vehsim.errors import ConfigError
         raise ConfigError(vehicle.source, "mass.yaw_inertia", vehicle.mass.yaw_inertia,
                           f"too small for the unsprung masses at the corners (they alone give "
                           f"{corner_iz:.0f} kg m^2)")

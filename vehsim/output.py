@@ -26,7 +26,7 @@ def package_versions() -> dict[str, str]:
 
 
 def write_parquet(path: Path, channels: dict[str, np.ndarray], metadata: dict[str, str]) -> Path:
-    import pyarrow as pa
+    import pyarrow as pa    # heavy (0.3 s): loaded only when Parquet is written
     import pyarrow.parquet as pq
 
     table = pa.table(channels)
@@ -55,6 +55,12 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines) + "\n"
+
+
+def markdown_rows(rows: list[dict], columns: list[tuple[str, str]]) -> str:
+    """A Markdown table of ``rows`` (dicts) with (key, header) ``columns``, cells as
+    :func:`markdown_cell` formats them."""
+    return markdown_table([h for _, h in columns], [[markdown_cell(r.get(k)) for k, _ in columns] for r in rows])
 
 
 def decimation_step(t: np.ndarray, rate_hz: float) -> int:

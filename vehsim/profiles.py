@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 from vehsim.config import param
+from vehsim.errors import ConfigError
 from vehsim.manoeuvres import fmvss126
 
 
@@ -36,7 +37,6 @@ class Profile:
 
     def validate(self, source, prefix):
         if self.direction not in (1, -1):
-            from vehsim.errors import ConfigError
             raise ConfigError(source, f"{prefix}.direction" if prefix else "direction",
                               self.direction, "must be +1 or -1")
 

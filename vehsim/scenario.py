@@ -36,6 +36,10 @@ from vehsim.ecu_api import Calibration, Track
 from vehsim.ecu_config import (StackSpec, StageSpec, expand_stack, resolve_stack, stage_tables,
                                validate_options)
 from vehsim.errors import ConfigError
+from vehsim.manoeuvres import iso3888
+from vehsim.manoeuvres.iso3888 import Footprint, max_path_margin
+from vehsim.manoeuvres.iso4138 import circle_path
+from vehsim.metrics import PhasePlaneBand
 from vehsim.paths import resolve_tyre  # noqa: F401 (callers import it from here)
 from vehsim.plant import InitialState
 from vehsim.plugins import create
@@ -122,8 +126,6 @@ class TrackTable:
     def circle_path(self):
         """kind = circle: from ``lead_in`` m before (x0, y0) straight along +x, then ``laps``
         counterclockwise laps of ``radius`` centred ``radius`` to the left of (x0, y0)."""
-        from vehsim.manoeuvres.iso4138 import circle_path
-
         return circle_path(self.radius, x0=self.x0, y0=self.y0, lead_in=self.lead_in,
                            laps=self.laps, ds=self.ds)
 
@@ -131,8 +133,6 @@ class TrackTable:
         """The (N, 2) world path a path-following driver is given for ``layout``."""
         if self.path == "centre":
             return layout.reference_path(self.ds, self.lead_in, self.run_out)
-        from vehsim.manoeuvres.iso3888 import Footprint
-
         foot = Footprint.of_body(vehicle.body.length, vehicle.body.width)
         return layout.shaped_path(foot, margin=self.path_margin, ds=max(self.ds, 0.5),
                                   lead_in=self.lead_in, run_out=self.run_out,
@@ -146,8 +146,6 @@ class TrackTable:
         lay = self.layout(vehicle)
         if lay is None:
             return
-        from vehsim.manoeuvres.iso3888 import max_path_margin
-
         most = max_path_margin(lay, vehicle.body.width)
         if self.path_margin > most + 1e-9:
             gate = min(lay.gates, key=lambda g: g.width)
@@ -159,8 +157,6 @@ class TrackTable:
 
     def layout(self, vehicle: VehicleSpec):
         """The TrackLayout (None for kind = none)."""
-        from vehsim.manoeuvres import iso3888
-
         if self.kind in ("none", "circle"):      # a circle has no cones
             return None
         build = iso3888.iso3888_1 if self.kind == "iso3888_1" else iso3888.iso3888_2
@@ -281,8 +277,6 @@ class Scenario:
 
     def stability_band(self):
         """The scenario's ``[stability_band]`` as a :class:`vehsim.metrics.PhasePlaneBand`, or None."""
-        from vehsim.metrics import PhasePlaneBand
-
         b = self.file.stability_band
         return None if b.slope is None else PhasePlaneBand(b.slope, b.lower, b.upper)
 

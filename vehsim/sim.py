@@ -50,7 +50,7 @@ class RunResult:
         return self.channels[name]
 
     def to_arrow(self):
-        import pyarrow as pa
+        import pyarrow as pa    # heavy (0.3 s): loaded only when a table is asked for
         return pa.table(self.channels)
 
     def dataframe(self):
@@ -80,7 +80,7 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
     status, failure = "ok", None
     bar = None
     if progress:
-        from tqdm import tqdm
+        from tqdm import tqdm   # only with a progress bar
         bar = tqdm(total=round(f.duration, 3), unit="sim s", desc=scenario.name, leave=False)
     # MuJoCo resets the state on a bad acceleration; this live struct counts those events.
     bad_qacc = plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]

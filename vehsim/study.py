@@ -19,8 +19,14 @@ from typing import Any
 
 import numpy as np
 
+from vehsim.api import run
+from vehsim.derived import beta_rate
 from vehsim.errors import ConfigError
-from vehsim.output import markdown_cell, markdown_table
+from vehsim.model import body_box
+from vehsim.output import decimate, markdown_cell, markdown_table
+from vehsim.rerun_log import write_study_recording
+from vehsim.scenario import load_scenario
+from vehsim.vehicle import load_vehicle
 
 # Channels overlaid by `compare` (one panel each) and the x-y trajectory panel.
 COMPARE_CHANNELS = (("yaw_rate", "yaw rate [rad/s]"), ("ay", "lateral acceleration [m/s^2]"),
@@ -51,11 +57,9 @@ def _label(point: dict[str, Any]) -> str:
 
 def _run_point(scenario_path: str, point: dict[str, Any], out: str) -> dict[str, Any]:
     """One grid point in a worker process: run it, return its row of the summary."""
-    import vehsim
-
     row: dict[str, Any] = dict(point)
     try:
-        res = vehsim.run(vehsim.load_scenario(scenario_path, point), out)
+        res = run(load_scenario(scenario_path, point), out)
         row["status"] = res.status
         row["failure"] = res.failure["cause"] if res.failure else ""
         for key, metric in res.metrics["metrics"].items():
@@ -72,12 +76,10 @@ def sweep(scenario_path: Path, grid: dict[str, list[Any]], out_dir: Path, jobs: 
           progress: bool = True) -> list[dict[str, Any]]:
     """Run every combination of the grid (one run directory each) and write the summary
     table ``summary.csv`` and ``summary.parquet`` in ``out_dir``. Returns the rows."""
-    import vehsim
-
     # Validate every point before anything runs (bad input: a clear error, nothing lost).
     points = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
     for point in points:
-        vehsim.load_scenario(scenario_path, point)
+        load_scenario(scenario_path, point)
     out_dir.mkdir(parents=True, exist_ok=True)
     dirs = [str(out_dir / f"{i:03d}_{_label(p)}") for i, p in enumerate(points)]
     rows: list[dict[str, Any] | None] = [None] * len(points)
@@ -211,9 +213,6 @@ def _unique_labels(run_dirs: list[Path]) -> list[str]:
 
 def _body_half_size(vehicle_name: str) -> tuple[float, float, float]:
     """The drawn body box of the runs' vehicle [m]; a mid-size car's when it cannot be loaded."""
-    from vehsim.model import body_box
-    from vehsim.vehicle import load_vehicle
-
     try:
         return body_box(load_vehicle(vehicle_name))[0]
     except (ConfigError, OSError):  # a vehicle file that moved or was renamed: the box is only a marker
@@ -227,10 +226,6 @@ def write_study_rrd(run_dirs: list[Path], path: Path, *, rate_hz: float = STUDY_
     every trajectory and car in one 3D view and every beta-beta_rate trajectory in one phase
     plane. ``loaded``: the runs' (metrics, channels) when already read. Runs without samples
     are left out. Open with ``rerun study.rrd``."""
-    from vehsim.derived import beta_rate
-    from vehsim.output import decimate
-    from vehsim.rerun_log import write_study_recording
-
     run_dirs = [Path(d) for d in run_dirs]
     loaded = loaded if loaded is not None else [load_run(d) for d in run_dirs]
     runs = []

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehsim.config import from_mapping, load_toml, param
+from vehsim.config import from_mapping, load_toml, merge, param
 from vehsim.errors import ConfigError
 from vehsim.paths import MODELS_DIR
 
@@ -213,8 +213,6 @@ def load_vehicle(name_or_path: str | Path, overrides: dict | None = None,
 
     ``referrer`` is the file that names the vehicle (a scenario), for error messages.
     """
-    from vehsim.config import merge
-
     path = Path(name_or_path)
     if path.suffix != ".toml":
         path = vehicles_dir() / f"{name_or_path}.toml"

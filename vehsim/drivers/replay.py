@@ -29,7 +29,7 @@ def _load_trace(path: Path, source, where: str) -> dict[str, np.ndarray]:
         raise ConfigError(source, f"{where}.file", str(path), "trace file not found")
     out: dict[str, np.ndarray] = {}
     if path.suffix.lower() == ".parquet":
-        import pyarrow.parquet as pq
+        import pyarrow.parquet as pq   # only for a Parquet trace
         table = pq.read_table(path)
         cols = set(table.column_names)
         if not {"t", "driver.steering_wheel_angle"} <= cols:

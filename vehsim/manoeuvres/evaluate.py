@@ -11,6 +11,9 @@ import math
 import numpy as np
 
 from vehsim import metrics as mx
+from vehsim.channels import UNITS, estimate_truth_pairs
+from vehsim.derived import start_mu
+from vehsim.manoeuvres import fmvss126, iso3888, iso4138, iso7401
 from vehsim.scenario import Scenario
 
 
@@ -27,8 +30,6 @@ def estimator_metrics(t: np.ndarray, ch: dict[str, np.ndarray]) -> dict:
     """For every estimate with a truth channel (``vehsim.channels.estimate_truth_pairs``):
     ``<est>_error_max`` / ``_error_rms`` and ``_convergence_time`` (from the first estimate on,
     threshold :data:`CONVERGED_WITHIN` of the truth's unit, else 5 % of its largest |value|)."""
-    from vehsim.channels import UNITS, estimate_truth_pairs
-
     out: dict[str, dict] = {}
     for est, truth in estimate_truth_pairs(ch):
         ok = np.isfinite(ch[est])
@@ -54,9 +55,6 @@ def manoeuvre_metrics(scenario: Scenario, ch: dict[str, np.ndarray],
     indices of the cones hit). A manoeuvre whose metrics cannot be computed (e.g. a run that
     stopped early) records the reason in ``metrics.json["manoeuvre"]["error"]``.
     """
-    from vehsim.derived import start_mu
-    from vehsim.manoeuvres import fmvss126, iso3888, iso4138, iso7401
-
     out: dict[str, dict] = {}
     t = ch["t"]
     if t.size < 2:

@@ -190,7 +190,7 @@ class TrackLayout:
 def _shaped_path(lay: TrackLayout, foot: Footprint, margin: float, ds: float, lead_in: float,
                  run_out: float, smoothing: float) -> tuple[np.ndarray, np.ndarray]:
     """World (x, y) of ``TrackLayout.shaped_path`` (see there)."""
-    from scipy import sparse
+    from scipy import sparse            # qpsolvers and scipy.sparse: only for a shaped path
     from qpsolvers import solve_qp
 
     s = np.arange(-lead_in, lay.length + run_out + 0.5 * ds, ds)

@@ -1,8 +1,9 @@
 """Shared plumbing of multi-run procedures (ISO 3888-2 speed search, FMVSS 126 series): run
 one scenario variant into its own directory, and write a summary as JSON and Markdown.
 
-The procedures themselves (``speed_search``, ``fmvss126.run_procedure``) take a ``run``
-callable, so their logic is tested without simulating.
+The procedures themselves (``speed_search.search``, ``fmvss126.run_procedure``) take a
+``run`` callable, so their logic is tested without simulating; this module and the runners
+that use it (``speed_search.search_entry_speed``, ``fmvss126_runner``) sit above the API.
 """
 
 from __future__ import annotations
@@ -11,22 +12,15 @@ import json
 import math
 from pathlib import Path
 
+from vehsim.api import run
+from vehsim.output import markdown_rows as markdown_table  # noqa: F401 (the procedures' tables)
+from vehsim.scenario import load_scenario
+
 
 def run_variant(path: str | Path, out: Path | None, overrides: dict):
     """Load scenario ``path`` with dotted ``overrides`` and run it, writing to ``out`` (None:
     in memory). Returns the RunResult."""
-    import vehsim
-
-    return vehsim.run(vehsim.load_scenario(path, overrides), out)
-
-
-def markdown_table(rows: list[dict], columns: list[tuple[str, str]]) -> str:
-    """A Markdown table of ``rows`` with (key, header) ``columns``, cells as
-    :func:`vehsim.output.markdown_cell` formats them."""
-    from vehsim import output
-
-    return output.markdown_table([h for _, h in columns],
-                                 [[output.markdown_cell(r.get(k)) for k, _ in columns] for r in rows])
+    return run(load_scenario(path, overrides), out)
 
 
 def write_summary(out: Path, summary: dict, markdown: str) -> dict[str, Path]:

@@ -20,6 +20,7 @@ from pathlib import Path
 from vehsim.errors import ConfigError
 from vehsim.manoeuvres.iso3888 import highest_passing_speed
 from vehsim.manoeuvres.procedure import markdown_table, run_variant, write_summary
+from vehsim.scenario import load_scenario
 
 
 @dataclass(frozen=True)
@@ -109,10 +110,8 @@ def search_entry_speed(path: str | Path, lo_kph: float, hi_kph: float, tol_kph: 
                        progress: Callable[[SpeedRun], None] | None = None) -> SpeedSearchReport:
     """Run the bisection on scenario ``path``, one run directory ``out/v<speed>kph`` each,
     and ``summary.json`` / ``summary.md`` in ``out`` (nothing written for ``out=None``)."""
-    import vehsim
-
     overrides = dict(overrides or {})
-    base = vehsim.load_scenario(path, overrides)
+    base = load_scenario(path, overrides)
     check_cone_course(base)                     # bad input: before anything runs
 
     def run(speed_kph: float) -> SpeedRun:

@@ -76,7 +76,7 @@ def fit_yaw_transfer(t: np.ndarray, delta: np.ndarray, yaw_rate: np.ndarray, vx:
     and Cr; holding it at the analytic value is the usual way to
     identify wn and zeta from a step (the consistency check in tests/test_validate_linear_range
     shows this fit returns the analytic wn, zeta of the model's own simulated response)."""
-    from scipy.optimize import least_squares
+    from scipy.optimize import least_squares   # 0.8 s to import: only for a fit
 
     fixed = zero_time_constant is not None
 

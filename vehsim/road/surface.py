@@ -13,6 +13,7 @@ import numpy as np
 
 from vehsim.config import from_mapping, load_toml
 from vehsim.errors import ConfigError
+from vehsim.paths import MODELS_DIR
 
 from .geometry import tile
 from .kernel import _query_many, pack
@@ -95,8 +96,6 @@ class Road:
 # --- files ------------------------------------------------------------------------
 def _roads_dir() -> Path:
     """Where bundled road files live (models/roads of a checkout or of the installed package)."""
-    from vehsim.paths import MODELS_DIR
-
     return MODELS_DIR / "roads"
 
 

@@ -371,7 +371,7 @@ def _validate(path, p: np.ndarray) -> None:
 def static_deflection(tyre: MagicFormulaTyre, fz: float) -> float:
     """Radial deflection [m] that carries ``fz`` [N] at rest: the tyre's own (possibly
     nonlinear) vertical force law, :func:`vertical_force`, inverted."""
-    from scipy.optimize import brentq
+    from scipy.optimize import brentq   # 0.8 s to import: only where a deflection is solved
 
     return brentq(lambda rho: vertical_force(tyre.p, rho, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) - fz,
                   1e-12, 0.5 * tyre.unloaded_radius, xtol=1e-13)

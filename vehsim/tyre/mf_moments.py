@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .mf_base import EPS, PI, export_indices, mf_jit, mf_section, sign
+from .mf_base import PI, export_indices, mf_section, sign
 
 export_indices(globals())  # PCX1 = ..., FNOMIN = ...
 
