@@ -65,6 +65,8 @@ def test_an_unbound_input_binds_to_the_only_producer():
     ([_est("kalman_speed", options={"gate": -1.0})], "estimators[0].options.gate", "allowed [0.5, 100]"),
     ([_est("kalman_speed", options={"nope": 1.0})], "estimators[0].options.nope", "unknown key"),
     ([_est("no_such_estimator")], "estimators[0].name", "unknown estimator"),
+    ([_est("naive_speed", options={"rate_hz": 300.0})], "estimators[0].options.rate_hz",
+     "whole number of physics steps"),
 ])
 def test_bad_stacks_are_load_errors_naming_the_field(estimators, field, message):
     with pytest.raises(ConfigError) as err:

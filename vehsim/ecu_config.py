@@ -295,7 +295,20 @@ def resolve_stack(estimators: list[tuple[str, StageSpec]], controllers: list[tup
                      stack_file)
 
 
-def validate_options(stack: StackSpec, source) -> None:
-    """Build every plug-in once: bad options fail at load, naming the field."""
+def validate_options(stack: StackSpec, source, dt: float) -> None:
+    """Build every plug-in once: bad options fail at load, naming the field; so does a rate
+    whose period is not a whole number of physics steps of ``dt`` [s]."""
     for s in stack.estimators + stack.controllers:
-        s.create(source)
+        check_rate(s.create(source), dt, source, f"{s.where}.options.rate_hz")
+
+
+def check_rate(plugin, dt: float, source, where: str) -> None:
+    """ConfigError unless 1 / (rate_hz dt) is a whole number >= 1 (a plug-in runs every that
+    many physics steps; a rate that would be rounded is an error, not a silent change)."""
+    rate = float(plugin.rate_hz)
+    steps = 1.0 / (rate * dt)
+    if steps < 1.0 - 1e-9 or abs(steps - round(steps)) > 1e-6 * steps:
+        near = sorted({1.0 / (max(round(steps), 1) * dt), 1.0 / ((max(round(steps), 1) + 1) * dt)})
+        raise ConfigError(source, where, rate,
+                          f"the period must be a whole number of physics steps (plant.dt = {dt:g} s): "
+                          f"e.g. {' or '.join(f'{r:g}' for r in near)} Hz, at most {1.0 / dt:g} Hz")

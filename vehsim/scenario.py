@@ -33,8 +33,8 @@ from vehsim.actuators import FaultEvent
 from vehsim.calibration import EcuTable, calibration_of, load_calibration
 from vehsim.config import from_mapping, load_toml, param, set_path
 from vehsim.ecu_api import Calibration, Track
-from vehsim.ecu_config import (StackSpec, StageSpec, expand_stack, resolve_stack, stage_tables,
-                               validate_options)
+from vehsim.ecu_config import (StackSpec, StageSpec, check_rate, expand_stack, resolve_stack,
+                               stage_tables, validate_options)
 from vehsim.errors import ConfigError
 from vehsim.manoeuvres import iso3888
 from vehsim.manoeuvres.iso3888 import Footprint, max_path_margin
@@ -371,8 +371,9 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     calibration = load_calibration(f.ecu, f.vehicle, source, relative=lambda p: _relative(p, source))
     scenario = Scenario(f, str(source or "<inline>"), vehicle, tyre, tyre_model, road, sensors, faults,
                         data, stack, calibration, calibration_of(vehicle, tyre))
-    scenario.plugin("driver")   # unknown plug-ins or bad options fail here, before anything runs
-    validate_options(stack, source)
+    # unknown plug-ins, bad options or rates fail here, before anything runs
+    check_rate(scenario.plugin("driver"), f.plant.dt, source, "driver.options.rate_hz")
+    validate_options(stack, source, f.plant.dt)
     return scenario
 
 
