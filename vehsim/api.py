@@ -77,27 +77,36 @@ def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = F
     if f.manoeuvre.kind != "none":
         result.metrics["manoeuvre"] = man_info
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        if f.output.parquet:
-            # Wall-clock compute times go to a file of their own: timeseries.parquet stays
-            # identical between runs of the same scenario and seed.
-            timing = {k: v for k, v in result.channels.items() if k.startswith("ecu.")}
-            series = {k: v for k, v in result.channels.items() if k not in timing}
-            meta = {"scenario": scenario.name, "status": result.status}
-            result.paths["parquet"] = write_parquet(out / "timeseries.parquet", series, meta)
-            if timing:
-                result.paths["timing"] = write_parquet(out / "ecu_timing.parquet",
-                                                       {"t": result.channels["t"]} | timing, meta)
-        if f.output.rrd:
-            geo = corner_geometry(scenario.vehicle, scenario.tyre)
-            track = scenario.track()
-            lay = scenario.track_layout()
-            result.paths["rrd"] = write_recording(
-                out / "run.rrd", result.channels, car_geometry(geo, scenario.vehicle), scenario.road,
-                f.output.rrd_rate_hz, scenario.name,
-                extra_paths={} if track.path is None else {"reference_path": track.path},
-                cones=track.cones, cone_radius=0.1 if lay is None else lay.cone_radius,
-                cones_hit=hit_cones, phase_band=band, units=result.units)
-        result.paths["metrics"] = write_metrics(out / "metrics.json", result.metrics)
+        write_outputs(result, Path(out), band, hit_cones)
     return result
+
+
+def write_outputs(result: RunResult, out: Path, band=None, hit_cones=()) -> None:
+    """Write ``result`` into the run directory ``out`` (as the scenario's ``[output]`` says):
+    timeseries.parquet, ecu_timing.parquet, run.rrd (``band``: the phase-plane band per
+    sample, ``hit_cones``: indices of the cones hit, drawn red), metrics.json; their paths go
+    to ``result.paths``."""
+    scenario = result.scenario
+    f = scenario.file
+    out.mkdir(parents=True, exist_ok=True)
+    if f.output.parquet:
+        # Wall-clock compute times go to a file of their own: timeseries.parquet stays
+        # identical between runs of the same scenario and seed.
+        timing = {k: v for k, v in result.channels.items() if k.startswith("ecu.")}
+        series = {k: v for k, v in result.channels.items() if k not in timing}
+        meta = {"scenario": scenario.name, "status": result.status}
+        result.paths["parquet"] = write_parquet(out / "timeseries.parquet", series, meta)
+        if timing:
+            result.paths["timing"] = write_parquet(out / "ecu_timing.parquet",
+                                                   {"t": result.channels["t"]} | timing, meta)
+    if f.output.rrd:
+        geo = corner_geometry(scenario.vehicle, scenario.tyre)
+        track = scenario.track()
+        lay = scenario.track_layout()
+        result.paths["rrd"] = write_recording(
+            out / "run.rrd", result.channels, car_geometry(geo, scenario.vehicle), scenario.road,
+            f.output.rrd_rate_hz, scenario.name,
+            extra_paths={} if track.path is None else {"reference_path": track.path},
+            cones=track.cones, cone_radius=0.1 if lay is None else lay.cone_radius,
+            cones_hit=hit_cones, phase_band=band, units=result.units)
+    result.paths["metrics"] = write_metrics(out / "metrics.json", result.metrics)

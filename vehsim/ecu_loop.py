@@ -108,13 +108,18 @@ class _Unit:
     fresh: np.ndarray       # sensor groups sampled since this plug-in's last update
 
     def frame_for(self, frame: SensorFrame) -> SensorFrame:
-        """``frame`` with ``fresh`` meaning "since this plug-in's previous update" (it differs
-        from the tick's own flags when groups sampled at ticks this plug-in skipped)."""
-        np.logical_or(self.fresh, frame.fresh, out=self.fresh)
-        if not np.array_equal(self.fresh, frame.fresh):
-            frame = dataclasses.replace(frame, fresh=self.fresh.copy())
-        self.fresh[:] = False
-        return frame
+        return frame_since_last_update(frame, self.fresh)
+
+
+def frame_since_last_update(frame: SensorFrame, fresh_since: np.ndarray) -> SensorFrame:
+    """``frame`` with ``fresh`` meaning "since this plug-in's previous update" (it differs from
+    the tick's own flags when groups sampled at ticks the plug-in skipped); ``fresh_since``
+    accumulates the flags of those ticks and is cleared."""
+    np.logical_or(fresh_since, frame.fresh, out=fresh_since)
+    if not np.array_equal(fresh_since, frame.fresh):
+        frame = dataclasses.replace(frame, fresh=fresh_since.copy())
+    fresh_since[:] = False
+    return frame
 
 
 def _every(rate_hz: float, dt: float) -> int:
@@ -147,28 +152,13 @@ class EcuStack:
         self.estimators: list[tuple[_Unit, list[tuple[int | slice, int, bool]]]] = []
         self.layers: list[_Unit] = []
         self._outputs: list[object] = []
+        last_layer = stack.controllers[-1] if stack.controllers else None
         for stage in stack.estimators + stack.controllers:
-            plugin = stage.create(scenario.source)
-            every = _every(plugin.rate_hz, dt)
-            inputs = Inputs(self.bus, {name: where[ref] for name, ref in stage.bindings.items()})
-            signals = tuple(getattr(plugin, "OUTPUTS", ())) + tuple(getattr(plugin, "SIGNALS", ()))
-            last = stage is (stack.controllers[-1] if stack.controllers else None)
-            if stage.kind == "controller" and not last:
-                produced = stage.cls.PRODUCES
-                signals = tuple(Signal(n, u, f"output ({produced.__name__})")
-                                for n, u in zip(produced.CHANNELS, produced.UNITS)) + signals
-            prefix = ("est." if stage.kind == "estimator" else "ctrl.") + stage.id
-            names, slots = _layout(signals)
-            self.units |= {f"{prefix}.{c}": sig.unit for sig in signals for c in sig.channel_names()}
-            self.units[f"ecu.{stage.id}.{COMPUTE_CHANNEL}"] = "us"
-            capacity = n_steps // every + 1
-            unit = _Unit(stage.id, plugin, every, SignalLog(prefix, names, capacity), slots,
-                         SignalLog(f"ecu.{stage.id}", (COMPUTE_CHANNEL,), capacity), inputs,
-                         f"{stage.kind} '{stage.id}' ({stage.name})", np.zeros(len(SENSOR_GROUPS), bool))
-            plugin.reset(PluginContext(scenario.calibration, every * dt, seed, track, stage.id))
+            unit = self._unit(stage, scenario.source, where, n_steps, stage is last_layer)
+            unit.plugin.reset(PluginContext(scenario.calibration, unit.every * dt, seed, track, stage.id))
             if stage.kind == "estimator":
                 bus_slots = [(where[(stage.id, s.name)], j, s.per_wheel)
-                             for s, (_, j, _) in zip(stage.cls.OUTPUTS, slots)]
+                             for s, (_, j, _) in zip(stage.cls.OUTPUTS, unit.slots)]
                 self.estimators.append((unit, bus_slots))
             else:
                 self.layers.append(unit)
@@ -180,11 +170,31 @@ class EcuStack:
         self.demand = DriverDemand()
         self.command = ActuatorCommand()
 
+    def _unit(self, stage, source, where: dict, n_steps: int, last: bool) -> _Unit:
+        """A fresh plug-in of ``stage`` with its recording (declared outputs and signals; a
+        layer above the last also records its output), timing and inputs on the bus."""
+        plugin = stage.create(source)
+        every = _every(plugin.rate_hz, self.dt)
+        signals = tuple(getattr(plugin, "OUTPUTS", ())) + tuple(getattr(plugin, "SIGNALS", ()))
+        if stage.kind == "controller" and not last:
+            produced = stage.cls.PRODUCES
+            signals = tuple(Signal(n, u, f"output ({produced.__name__})")
+                            for n, u in zip(produced.CHANNELS, produced.UNITS)) + signals
+        prefix = ("est." if stage.kind == "estimator" else "ctrl.") + stage.id
+        names, slots = _layout(signals)
+        self.units |= {f"{prefix}.{c}": sig.unit for sig in signals for c in sig.channel_names()}
+        self.units[f"ecu.{stage.id}.{COMPUTE_CHANNEL}"] = "us"
+        capacity = n_steps // every + 1
+        inputs = Inputs(self.bus, {name: where[ref] for name, ref in stage.bindings.items()})
+        return _Unit(stage.id, plugin, every, SignalLog(prefix, names, capacity), slots,
+                     SignalLog(f"ecu.{stage.id}", (COMPUTE_CHANNEL,), capacity), inputs,
+                     f"{stage.kind} '{stage.id}' ({stage.name})", np.zeros(len(SENSOR_GROUPS), bool))
+
     def tick(self, k: int, frame: SensorFrame) -> ActuatorCommand | None:
         """Run every plug-in due at step ``k``; the new command if the last layer ran."""
         t = k * self.dt
         if k % self.driver_every == 0:
-            self.demand = self.driver.update(t, self._driver_frame(frame))
+            self.demand = self.driver.update(t, frame_since_last_update(frame, self._driver_fresh))
             self.driver_log.add(k, self.demand.channels()[1])
         else:
             np.logical_or(self._driver_fresh, frame.fresh, out=self._driver_fresh)
@@ -216,13 +226,6 @@ class EcuStack:
             self.command = new_command
             self.cmd_log.add(k, new_command.channels()[1])
         return new_command
-
-    def _driver_frame(self, frame: SensorFrame) -> SensorFrame:
-        np.logical_or(self._driver_fresh, frame.fresh, out=self._driver_fresh)
-        if not np.array_equal(self._driver_fresh, frame.fresh):
-            frame = dataclasses.replace(frame, fresh=self._driver_fresh.copy())
-        self._driver_fresh[:] = False
-        return frame
 
     @staticmethod
     def _call(unit: _Unit, k: int, update, *args):

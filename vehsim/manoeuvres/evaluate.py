@@ -55,10 +55,30 @@ def manoeuvre_metrics(scenario: Scenario, ch: dict[str, np.ndarray],
     indices of the cones hit). A manoeuvre whose metrics cannot be computed (e.g. a run that
     stopped early) records the reason in ``metrics.json["manoeuvre"]["error"]``.
     """
+    if ch["t"].size < 2:
+        return {}, None, []
+    out = _every_run(scenario, ch)
+    track, track_info, hit_cones = _track_metrics(scenario, ch, ok)
+    out |= track
+    m = scenario.file.manoeuvre
+    info: dict = {"kind": m.kind}
+    try:
+        kind = _BY_KIND.get(m.kind)
+        if kind is not None:
+            metrics, extra = kind(scenario, ch, out)
+            out |= metrics
+            info |= extra
+    except ValueError as exc:
+        info["error"] = str(exc)
+    out["_manoeuvre_info"] = info
+    return out, track_info, hit_cones
+
+
+def _every_run(scenario: Scenario, ch: dict[str, np.ndarray]) -> dict:
+    """Chattering of the torque commands, steering effort, yaw-rate error, peak sideslip,
+    estimator errors."""
     out: dict[str, dict] = {}
     t = ch["t"]
-    if t.size < 2:
-        return out, None, []
     for w in ("fl", "fr", "rl", "rr"):
         name = f"cmd.torque_{w}"
         if name in ch:
@@ -66,7 +86,6 @@ def manoeuvre_metrics(scenario: Scenario, ch: dict[str, np.ndarray],
     swa = ch.get("driver.steering_wheel_angle")
     if swa is not None:
         out["steering_effort"] = mx.steering_effort(*_finite(t, swa))
-    vehicle = scenario.vehicle
     r_ref = ch.get("yaw_rate_ref")        # derived channel (vehsim.derived), when steering was recorded
     if r_ref is not None:
         mu0 = start_mu(scenario, ch)
@@ -75,95 +94,113 @@ def manoeuvre_metrics(scenario: Scenario, ch: dict[str, np.ndarray],
         out["yaw_reference_mu"] = {"value": mu0, "unit": "-"}
     out["peak_sideslip"] = mx.peak_sideslip(ch["beta"])
     out |= estimator_metrics(t, ch)
+    return out
 
-    track_info, hit_cones = None, []
+
+def _track_metrics(scenario: Scenario, ch: dict[str, np.ndarray], ok: bool) -> tuple[dict, dict | None, list[int]]:
+    """With a cone course: hits, path deviation over the coned length, completed / passed,
+    entry speed; the track info for metrics.json; the cones hit."""
     lay = scenario.track_layout()
-    x, y, yaw = ch["x"], ch["y"], ch["yaw"]
-    if lay is not None:
-        body = vehicle.body
-        foot = iso3888.Footprint.of_body(body.length, body.width)
-        hits = lay.cone_hits(t, x, y, yaw, foot)
-        hit_cones = [h.cone for h in hits]
-        out |= lay.as_metrics(hits)
-        on = (x >= lay.x0) & (x <= lay.x_end)
-        completed = bool(np.any(x >= lay.x_end))
-        if np.count_nonzero(on) >= 1:
-            out |= mx.path_deviation(x[on], y[on], scenario.track().path)
-        passed = ok and completed and not hits
-        out["track_completed"] = {"value": float(completed), "unit": "-"}
-        out["track_passed"] = {"value": float(passed), "unit": "-"}
-        out["entry_speed"] = {"value": float(np.interp(lay.x0, x, ch["speed"])) if completed or np.any(x >= lay.x0)
-                              else math.nan, "unit": "m/s"}
-        track_info = {"kind": scenario.file.track.kind, "standard": lay.standard,
-                      "vehicle_width": lay.vehicle_width, "x0": lay.x0, "length": lay.length,
-                      "n_cones": int(len(lay.cones)), "passed": passed, "completed": completed,
-                      "footprint": {"length": foot.length, "width": foot.width,
-                                    "cg_to_front": foot.cg_to_front},
-                      "cone_hits": [{"cone": h.cone, "section": h.section, "side": h.side,
-                                     "x": h.x, "y": h.y, "t": h.t} for h in hits]}
+    if lay is None:
+        return {}, None, []
+    out: dict[str, dict] = {}
+    t, x, y, yaw = ch["t"], ch["x"], ch["y"], ch["yaw"]
+    body = scenario.vehicle.body
+    foot = iso3888.Footprint.of_body(body.length, body.width)
+    hits = lay.cone_hits(t, x, y, yaw, foot)
+    out |= lay.as_metrics(hits)
+    on = (x >= lay.x0) & (x <= lay.x_end)
+    completed = bool(np.any(x >= lay.x_end))
+    if np.count_nonzero(on) >= 1:
+        out |= mx.path_deviation(x[on], y[on], scenario.track().path)
+    passed = ok and completed and not hits
+    out["track_completed"] = {"value": float(completed), "unit": "-"}
+    out["track_passed"] = {"value": float(passed), "unit": "-"}
+    out["entry_speed"] = {"value": float(np.interp(lay.x0, x, ch["speed"])) if completed or np.any(x >= lay.x0)
+                          else math.nan, "unit": "m/s"}
+    info = {"kind": scenario.file.track.kind, "standard": lay.standard,
+            "vehicle_width": lay.vehicle_width, "x0": lay.x0, "length": lay.length,
+            "n_cones": int(len(lay.cones)), "passed": passed, "completed": completed,
+            "footprint": {"length": foot.length, "width": foot.width, "cg_to_front": foot.cg_to_front},
+            "cone_hits": [{"cone": h.cone, "section": h.section, "side": h.side,
+                           "x": h.x, "y": h.y, "t": h.t} for h in hits]}
+    return out, info, [h.cone for h in hits]
 
+
+def _steering(ch: dict[str, np.ndarray]) -> np.ndarray:
+    swa = ch.get("driver.steering_wheel_angle")
+    if swa is None:
+        raise ValueError("no driver.steering_wheel_angle channel")
+    return np.nan_to_num(swa)
+
+
+def _step_steer(scenario, ch, out):
     m = scenario.file.manoeuvre
-    info: dict = {"kind": m.kind}
-    try:
-        if m.kind == "step_steer":
-            if swa is None:
-                raise ValueError("no driver.steering_wheel_angle channel")
-            res = iso7401.step_steer_metrics(t, np.nan_to_num(swa), ch["yaw_rate"], ch["ay"],
-                                             m.steady_window)
-            out |= res.as_metrics()
-            out["step_t0"] = {"value": res.t0, "unit": "s"}
-        elif m.kind == "sine_with_dwell":
-            if swa is None:
-                raise ValueError("no driver.steering_wheel_angle channel")
-            d = np.nan_to_num(swa)
-            a = math.radians(m.a_deg)
-            amp = float(np.max(np.abs(d)))
-            crit = fmvss126.SwdCriteria.for_gvwr(m.gvwr if m.gvwr is not None else vehicle.mass.total)
-            res = fmvss126.sine_with_dwell_metrics(t, d, ch["yaw_rate"], x, y, amplitude=amp, a=a,
-                                                   criteria=crit)
-            out |= res.as_metrics()
-            out["swd_a"] = {"value": a, "unit": "rad"}
-            out["swd_amplitude_over_a"] = {"value": amp / a, "unit": "-"}
-            out["swd_passed_stability"] = {"value": float(res.passed_stability), "unit": "-"}
-            out["swd_passed_responsiveness"] = {
-                "value": math.nan if res.passed_responsiveness is None else float(res.passed_responsiveness),
-                "unit": "-"}
-            info |= {"a_deg": m.a_deg, "amplitude_deg": math.degrees(amp), "passed": res.passed,
+    res = iso7401.step_steer_metrics(ch["t"], _steering(ch), ch["yaw_rate"], ch["ay"], m.steady_window)
+    return res.as_metrics() | {"step_t0": {"value": res.t0, "unit": "s"}}, {}
+
+
+def _sine_with_dwell(scenario, ch, out):
+    m, vehicle = scenario.file.manoeuvre, scenario.vehicle
+    d = _steering(ch)
+    a = math.radians(m.a_deg)
+    amp = float(np.max(np.abs(d)))
+    crit = fmvss126.SwdCriteria.for_gvwr(m.gvwr if m.gvwr is not None else vehicle.mass.total)
+    res = fmvss126.sine_with_dwell_metrics(ch["t"], d, ch["yaw_rate"], ch["x"], ch["y"], amplitude=amp,
+                                           a=a, criteria=crit)
+    metrics = res.as_metrics() | {
+        "swd_a": {"value": a, "unit": "rad"},
+        "swd_amplitude_over_a": {"value": amp / a, "unit": "-"},
+        "swd_passed_stability": {"value": float(res.passed_stability), "unit": "-"},
+        "swd_passed_responsiveness": {
+            "value": math.nan if res.passed_responsiveness is None else float(res.passed_responsiveness),
+            "unit": "-"}}
+    return metrics, {"a_deg": m.a_deg, "amplitude_deg": math.degrees(amp), "passed": res.passed,
                      "displacement_min": crit.displacement_min}
-        elif m.kind == "steady_state_circular":
-            if swa is None:
-                raise ValueError("no driver.steering_wheel_angle channel")
-            fit = iso4138.circular_driving_metrics(
-                t, np.nan_to_num(swa), ch["ay"], ch["yaw_rate"], ch["vx"],
-                wheelbase=vehicle.wheelbase, steering_ratio=vehicle.steering.ratio,
-                ay_range=(m.ay_min, m.ay_max), t_from=m.t_settle)
-            out |= fit.as_metrics()
-            out["understeer_fit_r_squared"] = {"value": fit.r_squared, "unit": "-"}
-            out["understeer_fit_samples"] = {"value": float(fit.samples), "unit": "-"}
-            info |= {"ay_range": list(fit.ay_range)}
-        elif m.kind == "lane_change":
-            t_start = float(t[0])
-            out["lane_change_lateral_offset"] = mx.braking_deviation(t, x, y, yaw, t_start)["lateral_deviation"]
-            if lay is not None:
-                info["passed"] = bool(out["track_passed"]["value"])
-        elif m.kind == "braking":
-            t_brake = m.t_brake
-            if t_brake is None:
-                brake = np.nan_to_num(ch.get("driver.brake_pressure", np.zeros_like(t)))
-                torque = np.nan_to_num(ch.get("driver.torque", np.zeros_like(t)))
-                on = np.nonzero((brake > 1e-6) | (torque < 0.0))[0]
-                if on.size == 0:
-                    raise ValueError("no braking found (no brake pressure, no negative torque); "
-                                     "set manoeuvre.t_brake")
-                t_brake = float(t[on[0]])
-            out["t_brake"] = {"value": t_brake, "unit": "s"}
-            out["stopping_distance"] = mx.stopping_distance(t, x, y, ch["speed"], t_brake, m.v_stop)
-            # deviation where the car stops (a car standing still can still turn on the spot
-            # in the record's remaining time); the end of the record if it never stops
-            t_stop = mx.first_crossing(t, ch["speed"], m.v_stop, t_from=t_brake, rising=False)
-            out["t_stop"] = {"value": t_stop, "unit": "s"}
-            out |= mx.braking_deviation(t, x, y, yaw, t_brake, t_stop if np.isfinite(t_stop) else None)
-    except ValueError as exc:
-        info["error"] = str(exc)
-    out["_manoeuvre_info"] = info
-    return out, track_info, hit_cones
+
+
+def _steady_state_circular(scenario, ch, out):
+    m, vehicle = scenario.file.manoeuvre, scenario.vehicle
+    fit = iso4138.circular_driving_metrics(
+        ch["t"], _steering(ch), ch["ay"], ch["yaw_rate"], ch["vx"],
+        wheelbase=vehicle.wheelbase, steering_ratio=vehicle.steering.ratio,
+        ay_range=(m.ay_min, m.ay_max), t_from=m.t_settle)
+    metrics = fit.as_metrics() | {"understeer_fit_r_squared": {"value": fit.r_squared, "unit": "-"},
+                                  "understeer_fit_samples": {"value": float(fit.samples), "unit": "-"}}
+    return metrics, {"ay_range": list(fit.ay_range)}
+
+
+def _lane_change(scenario, ch, out):
+    t = ch["t"]
+    metrics = {"lane_change_lateral_offset":
+               mx.braking_deviation(t, ch["x"], ch["y"], ch["yaw"], float(t[0]))["lateral_deviation"]}
+    info = {"passed": bool(out["track_passed"]["value"])} if scenario.track_layout() is not None else {}
+    return metrics, info
+
+
+def _braking(scenario, ch, out):
+    m = scenario.file.manoeuvre
+    t, x, y, yaw = ch["t"], ch["x"], ch["y"], ch["yaw"]
+    t_brake = m.t_brake
+    if t_brake is None:
+        brake = np.nan_to_num(ch.get("driver.brake_pressure", np.zeros_like(t)))
+        torque = np.nan_to_num(ch.get("driver.torque", np.zeros_like(t)))
+        on = np.nonzero((brake > 1e-6) | (torque < 0.0))[0]
+        if on.size == 0:
+            raise ValueError("no braking found (no brake pressure, no negative torque); "
+                             "set manoeuvre.t_brake")
+        t_brake = float(t[on[0]])
+    metrics = {"t_brake": {"value": t_brake, "unit": "s"},
+               "stopping_distance": mx.stopping_distance(t, x, y, ch["speed"], t_brake, m.v_stop)}
+    # deviation where the car stops (a car standing still can still turn on the spot in the
+    # record's remaining time); the end of the record if it never stops
+    t_stop = mx.first_crossing(t, ch["speed"], m.v_stop, t_from=t_brake, rising=False)
+    metrics["t_stop"] = {"value": t_stop, "unit": "s"}
+    metrics |= mx.braking_deviation(t, x, y, yaw, t_brake, t_stop if np.isfinite(t_stop) else None)
+    return metrics, {}
+
+
+# manoeuvre kind -> (scenario, channels, metrics so far) -> (its metrics, its info)
+_BY_KIND = {"step_steer": _step_steer, "sine_with_dwell": _sine_with_dwell,
+            "steady_state_circular": _steady_state_circular, "lane_change": _lane_change,
+            "braking": _braking}

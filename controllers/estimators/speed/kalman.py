@@ -54,7 +54,7 @@ class KalmanSpeedOptions(RateOptions):
                                    "what the model leaves out: vy r, pitch, road)")
     offset_walk: float = param(0.002, unit="m/s^2/sqrt(s)", lo=0.0, hi=1.0, doc="q_b: offset random walk")
     radius_walk: float = param(2e-4, unit="1/sqrt(s)", lo=0.0, hi=0.1, doc="q_s: radius-scale random walk")
-    radius_sigma: float = param(0.03, unit="-", lo=0.0, hi=0.5, doc="initial std of the radius scale")
+    radius_sigma: float = param(0.02, unit="-", lo=0.0, hi=0.5, doc="initial std of the radius scale")
     estimate_radius: bool = param(True, doc="false: the radius scale stays 1 (the calibration's radii)")
     wheel_noise: float = param(0.05, unit="rad/s", lo=1e-5, hi=10.0, doc="sigma_w: wheel-speed sensor noise")
     slip_sigma: float = param(0.003, unit="-", lo=0.0, hi=1.0, doc="sigma_k: slip uncertainty of a wheel")
