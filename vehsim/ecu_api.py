@@ -139,7 +139,13 @@ class DriverDemand:
     UNITS = ("rad", "N m", "bar")
 
     def channels(self) -> tuple[tuple[str, ...], np.ndarray]:
-        return self.CHANNELS, np.array([self.steering_wheel_angle, self.torque, self.brake_pressure])
+        values = np.empty(len(self.CHANNELS))
+        self.write(values)
+        return self.CHANNELS, values
+
+    def write(self, row: np.ndarray) -> None:
+        """The channel values into ``row`` (order ``CHANNELS``), without an array per call."""
+        row[0], row[1], row[2] = self.steering_wheel_angle, self.torque, self.brake_pressure
 
 
 def _wheel_bound(value: float) -> np.ndarray:
@@ -170,8 +176,14 @@ class ChassisDemand:
     UNITS = ("N", "N m", "rad", "rad", "bar")
 
     def channels(self) -> tuple[tuple[str, ...], np.ndarray]:
-        return self.CHANNELS, np.array([self.fx, self.mz, self.steer_front, self.steer_rear,
-                                        self.brake_pressure])
+        values = np.empty(len(self.CHANNELS))
+        self.write(values)
+        return self.CHANNELS, values
+
+    def write(self, row: np.ndarray) -> None:
+        """The channel values into ``row`` (order ``CHANNELS``)."""
+        row[0], row[1], row[2], row[3], row[4] = (self.fx, self.mz, self.steer_front, self.steer_rear,
+                                                  self.brake_pressure)
 
 
 @dataclass(frozen=True, eq=False)
@@ -191,9 +203,13 @@ class ActuatorCommand:
     def channels(self) -> tuple[tuple[str, ...], np.ndarray]:
         """The ``cmd.*`` channel names and values."""
         values = np.empty(10)
-        values[0:4], values[4:8] = self.torque, self.brake_pressure
-        values[8], values[9] = self.steer_front, self.steer_rear
+        self.write(values)
         return self.CHANNELS, values
+
+    def write(self, row: np.ndarray) -> None:
+        """The channel values into ``row`` (order ``CHANNELS``)."""
+        row[0:4], row[4:8] = self.torque, self.brake_pressure
+        row[8], row[9] = self.steer_front, self.steer_rear
 
 
 # ---- what a plug-in is given at reset -------------------------------------------------------

@@ -106,9 +106,10 @@ class _Unit:
     inputs: Inputs
     label: str
     fresh: np.ndarray       # sensor groups sampled since this plug-in's last update
+    accumulate: bool = True  # False when it runs at every tick: the tick's flags are its own
 
     def frame_for(self, frame: SensorFrame) -> SensorFrame:
-        return frame_since_last_update(frame, self.fresh)
+        return frame_since_last_update(frame, self.fresh) if self.accumulate else frame
 
 
 def frame_since_last_update(frame: SensorFrame, fresh_since: np.ndarray) -> SensorFrame:
@@ -167,6 +168,9 @@ class EcuStack:
                                  n_steps // self.layers[-1].every + 1 if self.layers else 1)
         everies = [self.driver_every] + [u.every for u, _ in self.estimators] + [u.every for u in self.layers]
         self.tick_every = math.gcd(*everies)
+        for unit in [u for u, _ in self.estimators] + self.layers:
+            unit.accumulate = unit.every != self.tick_every
+        self._driver_accumulates = self.driver_every != self.tick_every
         self.demand = DriverDemand()
         self.command = ActuatorCommand()
 
@@ -194,8 +198,10 @@ class EcuStack:
         """Run every plug-in due at step ``k``; the new command if the last layer ran."""
         t = k * self.dt
         if k % self.driver_every == 0:
-            self.demand = self.driver.update(t, frame_since_last_update(frame, self._driver_fresh))
-            self.driver_log.add(k, self.demand.channels()[1])
+            self.demand = self.driver.update(t, frame_since_last_update(frame, self._driver_fresh)
+                                             if self._driver_accumulates else frame)
+            self.demand.write(self.driver_log.row)
+            self.driver_log.commit(k)
         else:
             np.logical_or(self._driver_fresh, frame.fresh, out=self._driver_fresh)
         for unit, bus_slots in self.estimators:
@@ -224,7 +230,8 @@ class EcuStack:
             upstream = self._outputs[i]
         if new_command is not None:
             self.command = new_command
-            self.cmd_log.add(k, new_command.channels()[1])
+            new_command.write(self.cmd_log.row)
+            self.cmd_log.commit(k)
         return new_command
 
     @staticmethod
@@ -254,7 +261,7 @@ class EcuStack:
             _fill(row, log, unit.slots, unit.label)
         else:
             n_out = len(produces.CHANNELS)
-            row[:n_out] = output.channels()[1]
+            output.write(row)
             _fill(row[n_out:], log, [(n, j - n_out, w) for n, j, w in unit.slots[n_out:]], unit.label)
         unit.log.commit(k)
         return output

@@ -227,9 +227,12 @@ class SensorSuite:
         self._state[self._every == 1 << 62, 0] = 1 << 62  # absent groups are never due
         self._slots = (at["wheel_speed_fl"], at["wheel_accel_fl"], at["steering_wheel_angle"],
                        at.get("gnss_x", 0))
-        self._values = np.zeros(len(self.names))
+        # One buffer for the channel values and the groups' sample times: a frame takes one copy.
+        n = len(self.names)
+        self._buffer = np.zeros(n + len(_GROUPS))
+        self._values, self._stamp = self._buffer[:n], self._buffer[n:]
+        self._stamp[:] = np.nan
         self._fresh = np.zeros(len(_GROUPS), dtype=np.bool_)
-        self._stamp = np.full(len(_GROUPS), np.nan)
         self._normals = np.empty(0)
         self._n_used = 0
         self._fix: GnssFix | None = None
@@ -245,7 +248,8 @@ class SensorSuite:
             k, rec, steering_wheel_angle, self.dt, self._col, self._pos, self._grp, self._bias,
             self._noise, self._quantum, self._every, self._lag, self._state, wheel, accel, swa, gnss,
             self._values, self._normals, self._n_used, self._fresh, self._stamp)
-        v = self._values.copy()
+        buf = self._buffer.copy()
+        v = buf[:self._values.size]
         if gnss_sampled:
             instant = int(self._state[6, 1])
             self._fix = GnssFix(x=v[gnss], y=v[gnss + 1], vx=v[gnss + 2], vy=v[gnss + 3],
@@ -254,7 +258,7 @@ class SensorSuite:
                            wheel_accel=v[accel:accel + 4], steer=v[accel + 4:accel + 8],
                            steering_wheel_angle=steering_wheel_angle, motor_torque=v[swa + 1:swa + 5],
                            brake_pressure=v[swa + 5:swa + 9], gnss=self._fix, fresh=self._fresh.copy(),
-                           stamp=self._stamp.copy(), _values=v)
+                           stamp=buf[self._values.size:], _values=v)
 
     def values(self, frame: SensorFrame) -> np.ndarray:
         """The frame as the ``sensor.*`` channel values, in ``self.names`` order."""
