@@ -11,9 +11,15 @@ from vehsim.ecu_api import (ActuatorCommand, DriverDemand, Input, RateOptions, S
                             param)
 
 
+@dataclass(frozen=True, kw_only=True)
+class TimedOptions(RateOptions):
+    at: float = param(0.5, unit="s", lo=0.0, doc="when the plug-in misbehaves")
+
+
 class _Layer:
     """A controller layer that takes the driver's demand and commands the actuators."""
 
+    Options = TimedOptions
     INPUTS = ()
     SIGNALS = ()
     ACCEPTS = (DriverDemand,)
@@ -24,10 +30,10 @@ class _Layer:
 
 
 class NanTorque(_Layer):
-    """Commands NaN wheel torque from t_nan on: the plant must diverge and be stopped."""
+    """Commands NaN wheel torque from ``at`` on: the plant must diverge and be stopped."""
 
-    def __init__(self, rate_hz: float = 100.0, t_nan: float = 0.5):
-        self.rate_hz, self.t_nan = rate_hz, t_nan
+    def __init__(self, options: TimedOptions = TimedOptions()):
+        self.rate_hz, self.t_nan = options.rate_hz, options.at
 
     def update(self, t, sensors, inputs, upstream, demand):
         value = math.nan if t >= self.t_nan else 0.0
@@ -35,10 +41,10 @@ class NanTorque(_Layer):
 
 
 class Raises(_Layer):
-    """A controller that fails at t_fail: the run must stop, marked failed, outputs kept."""
+    """A controller that fails at ``at``: the run must stop, marked failed, outputs kept."""
 
-    def __init__(self, rate_hz: float = 100.0, t_fail: float = 0.3):
-        self.rate_hz, self.t_fail = rate_hz, t_fail
+    def __init__(self, options: TimedOptions = TimedOptions(at=0.3)):
+        self.rate_hz, self.t_fail = options.rate_hz, options.at
 
     def update(self, t, sensors, inputs, upstream, demand):
         if t >= self.t_fail:
@@ -49,12 +55,13 @@ class Raises(_Layer):
 class RecordingEstimator:
     """Records what it is given, and estimates speed from wheel speeds (an ECU-side signal)."""
 
+    Options = RateOptions
     INPUTS = ()
     OUTPUTS = (Signal("speed", "m/s", "mean wheel speed x nominal radius"),)
     SIGNALS = ()
 
-    def __init__(self, rate_hz: float = 50.0):
-        self.rate_hz = rate_hz
+    def __init__(self, options: RateOptions = RateOptions(rate_hz=50.0)):
+        self.rate_hz = options.rate_hz
         self.frames: list = []
         self.radius = 0.3
 
@@ -68,16 +75,24 @@ class RecordingEstimator:
         return {"speed": float(np.mean(sensors.wheel_speed)) * self.radius}
 
 
+@dataclass(frozen=True, kw_only=True)
+class MuGuessOptions(RateOptions):
+    start: float = param(0.5, lo=0.0, hi=2.0)
+    target: float = param(1.0, lo=0.0, hi=2.0)
+    tau: float = param(0.5, unit="s", lo=0.01, hi=100.0)
+
+
 class MuGuess:
     """A road-friction 'estimator' with a known answer, for the review tests: every wheel's
     mu_<w> relaxes from ``start`` to ``target`` with time constant ``tau`` [s] (no sensing)."""
 
+    Options = MuGuessOptions
     INPUTS = ()
     OUTPUTS = tuple(Signal(f"mu_{w}", "-", "road friction") for w in ("fl", "fr", "rl", "rr"))
     SIGNALS = ()
 
-    def __init__(self, rate_hz: float = 100.0, start: float = 0.5, target: float = 1.0, tau: float = 0.5):
-        self.rate_hz, self.start, self.target, self.tau = rate_hz, start, target, tau
+    def __init__(self, options: MuGuessOptions = MuGuessOptions()):
+        self.rate_hz, self.start, self.target, self.tau = options.rate_hz, options.start, options.target, options.tau
 
     def reset(self, ctx):
         pass
@@ -137,13 +152,42 @@ class Freshness:
 class Undeclared:
     """Returns a value it did not declare: the stack must stop the run and say so."""
 
+    Options = RateOptions
     INPUTS = ()
     OUTPUTS = (Signal("vx", "m/s"),)
     SIGNALS = ()
-    rate_hz = 100.0
+
+    def __init__(self, options: RateOptions = RateOptions()):
+        self.rate_hz = options.rate_hz
 
     def reset(self, ctx):
         pass
 
     def update(self, t, sensors, inputs, last_command):
         return {"vx": 1.0, "surprise": 2.0}
+
+
+class ScalarForWheels(Undeclared):
+    """Returns one number for a per-wheel signal: the stack must refuse it."""
+
+    OUTPUTS = (Signal("kappa", "-", per_wheel=True),)
+
+    def update(self, t, sensors, inputs, last_command):
+        return {"kappa": 0.1}
+
+
+class ResetFails(Undeclared):
+    """Raises at reset: the run must be a failed run at t = 0, not a crash."""
+
+    def reset(self, ctx):
+        raise ValueError("no calibration for this car")
+
+
+class ThreeWheels(_Layer):
+    """Commands torques for three wheels: the stack must refuse the command."""
+
+    def __init__(self, options: TimedOptions = TimedOptions()):
+        self.rate_hz = options.rate_hz
+
+    def update(self, t, sensors, inputs, upstream, demand):
+        return ActuatorCommand(torque=np.zeros(3)), {}

@@ -19,7 +19,7 @@ def _run(tmp_path, controller: str, **options):
 
 
 def test_nan_torque_stops_the_run_and_keeps_the_data(tmp_path):
-    res = _run(tmp_path, "plugins_for_tests:NanTorque", t_nan=0.5)
+    res = _run(tmp_path, "plugins_for_tests:NanTorque", at=0.5)
     assert res.status == "failed"
     assert "not finite" in res.failure["cause"]  # NaN torque -> non-finite acceleration
     assert 0.5 <= res.failure["time"] < 0.52  # acts one step after the command
@@ -33,9 +33,34 @@ def test_nan_torque_stops_the_run_and_keeps_the_data(tmp_path):
 
 
 def test_plugin_exception_stops_the_run_and_keeps_the_data(tmp_path):
-    res = _run(tmp_path, "plugins_for_tests:Raises", t_fail=0.3)
+    res = _run(tmp_path, "plugins_for_tests:Raises", at=0.3)
     assert res.status == "failed"
     assert "RuntimeError" in res.failure["cause"] and "on purpose" in res.failure["cause"]
     assert res.failure["time"] == np.float64(0.3) or abs(res.failure["time"] - 0.3) < 1e-9
     assert res.channels["t"][-1] >= 0.3
     assert (tmp_path / "run" / "timeseries.parquet").is_file()
+
+
+def test_a_driver_that_raises_fails_the_run_and_keeps_the_data(tmp_path):
+    """The slip_hold rig needs GNSS: without it the driver raises after 1 s, and that is a
+    failed run with its cause, not a crash."""
+    sc = vehsim.load_scenario(SCENARIOS / "speed_estimation_launch.toml", duration=2.0,
+                              **{"sensors.gnss.enabled": False, "output.rrd": False})
+    res = vehsim.run(sc, tmp_path / "run")
+    assert res.status == "failed" and "driver 'slip_hold'" in res.failure["cause"]
+    assert "no GNSS fix" in res.failure["cause"] and res.failure["time"] > 1.0
+    assert (tmp_path / "run" / "metrics.json").is_file() and res["t"][-1] > 1.0
+
+
+def test_a_plug_in_that_cannot_start_fails_the_run_at_zero(tmp_path):
+    sc = vehsim.load_scenario(SCENARIOS / "straight_coast.toml", duration=1.0,
+                              **{"estimator.name": "plugins_for_tests:ResetFails"})
+    res = vehsim.run(sc, tmp_path / "run")
+    assert res.status == "failed" and res.failure["time"] == 0.0
+    assert "reset" in res.failure["cause"] and "no calibration for this car" in res.failure["cause"]
+    assert (tmp_path / "run" / "metrics.json").is_file()
+
+
+def test_a_command_for_three_wheels_is_refused(tmp_path):
+    res = _run(tmp_path, "plugins_for_tests:ThreeWheels")
+    assert res.status == "failed" and "shape (3,), not (4,)" in res.failure["cause"]

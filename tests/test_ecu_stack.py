@@ -41,7 +41,9 @@ def test_estimators_run_in_dependency_order_whatever_the_listing():
 
 def test_an_unbound_input_binds_to_the_only_producer():
     sc = _scenario(estimators=[_est("kalman_speed", "kf"), _est("wheel_slip", "slip")])
-    assert sc.stack.estimators[1].bindings == {"vx": ("kf", "vx")}
+    assert sc.stack.estimators[1].bindings == {"vx": ("kf", "vx"), "radius_scale": ("kf", "radius_scale")}
+    sc = _scenario(estimators=[_est("naive_speed", "v"), _est("wheel_slip", "slip")])
+    assert sc.stack.estimators[1].bindings == {"vx": ("v", "vx")}     # optional: left unbound
 
 
 @pytest.mark.parametrize("estimators, field, message", [
@@ -54,6 +56,8 @@ def test_an_unbound_input_binds_to_the_only_producer():
      "estimators[1].inputs.vx", "has no output 'vy'"),
     ([_est("naive_speed", "a"), _est("wheel_slip", inputs={"speed": "a.vx"})],
      "estimators[1].inputs.speed", "unknown input"),
+    ([_est("naive_speed", "a"), _est("wheel_slip", "b", inputs={"vx": "b.vx"})],
+     "estimators[1].inputs.vx", "cannot consume its own output"),
     ([_est("naive_speed", "v"), _est("wheel_slip", "a"), _est("wheel_slip", "b", inputs={"vx": "a.kappa"})],
      "estimators[2].inputs.vx", "is per-wheel [-], this input needs [m/s]"),
     ([_est("plugins_for_tests:Scale", "a", inputs={"x": "b.x"}),
@@ -78,7 +82,8 @@ def test_bad_stacks_are_load_errors_naming_the_field(estimators, field, message)
 @pytest.mark.parametrize("controllers, message", [
     ([{"name": "even_allocation"}], "takes ChassisDemand, but the layer above produces DriverDemand"),
     ([{"name": "chassis_demand"}], "must produce an ActuatorCommand"),
-    ([{"name": "passthrough"}, {"name": "passthrough"}], "already the id"),
+    ([{"name": "passthrough"}, {"name": "passthrough", "id": "p2"}],
+     "takes DriverDemand, but the layer above produces ActuatorCommand"),
 ])
 def test_ill_typed_controller_chains_are_load_errors(controllers, message):
     with pytest.raises(ConfigError, match=message):
@@ -159,12 +164,14 @@ def test_freshness_is_per_update_of_each_plug_in():
     (freshness accumulates between its updates)."""
     sc = _scenario(duration=1.0, **{"sensors.preset": "production", "sensors.gnss.enabled": True},
                    estimators=[_est("plugins_for_tests:Freshness", "f100"),
-                               _est("plugins_for_tests:Freshness", "f50", options={"rate_hz": 50.0})])
+                               _est("plugins_for_tests:Freshness", "f40", options={"rate_hz": 40.0})])
     res = vehsim.run(sc)
     t = res["t"]
-    for pid, every in (("f100", 10), ("f50", 20)):
+    # 40 Hz: the stack ticks every 5 ms (gcd of 10 and 25 steps); between two of its updates
+    # (25 ms) the wheel speeds sample 2 or 3 times and a fix may come, at ticks it skips
+    for pid, every in (("f100", 10), ("f40", 25)):
         updates = np.arange(0, t.size, every)
-        assert np.all(res[f"est.{pid}.wheel_fresh"][updates] == 1.0)
+        assert np.all(res[f"est.{pid}.wheel_fresh"][updates] == 1.0), pid
         fixes = updates[res[f"est.{pid}.gnss_fresh"][updates] == 1.0]
         assert len(fixes) == 10, (pid, fixes)
     assert np.all(np.diff(res["est.f100.wheel_stamp"][::10][1:]) == pytest.approx(0.01))
@@ -185,3 +192,36 @@ def test_a_failing_or_undeclared_estimator_stops_the_run_with_its_name(tmp_path)
     res = vehsim.run(_scenario(estimators=[_est("plugins_for_tests:Undeclared", "bad")]), tmp_path / "u")
     assert res.status == "failed" and "'bad'" in res.failure["cause"] and "undeclared" in res.failure["cause"]
     assert (tmp_path / "u" / "timeseries.parquet").is_file()
+    res = vehsim.run(_scenario(estimators=[_est("plugins_for_tests:ScalarForWheels", "one")]))
+    assert res.status == "failed" and "a per-wheel signal is 4 values" in res.failure["cause"]
+
+
+def test_calibration_and_frames_are_read_only():
+    """No plug-in can change what the others were calibrated with or measured."""
+    sc = _scenario()
+    with pytest.raises(ValueError, match="read-only"):
+        sc.calibration.tyre.rolling_radius[0] = 0.4
+    with pytest.raises(TypeError):
+        sc.calibration.tyre.params["UNLOADED_RADIUS"] = 0.4
+    from vehsim import channels as ch
+    from vehsim.sensors import SensorSuite
+    frame = SensorSuite(sc.sensors, 0.001, 1).sample(0, np.zeros((1, ch.N_TRUTH)), 0.0)
+    with pytest.raises(ValueError, match="read-only"):
+        frame.wheel_speed[0] = 1.0
+
+
+def test_stack_errors_name_the_stack_file_and_a_default_controller_gives_way(tmp_path):
+    stack = tmp_path / "mystack.toml"
+    stack.write_text('[[estimators]]\nname = "kalman_speed"\noptions = { gate = -1.0 }\n')
+    with pytest.raises(ConfigError) as err:
+        _scenario(stack=str(stack))      # straight_coast.toml has [controller] name = "passthrough"
+    assert str(stack) in str(err.value) and "estimators[0].options.gate" in str(err.value)
+    stack.write_text('[[estimators]]\nname = "naive_speed"\n')
+    sc = _scenario(stack=str(stack))
+    assert [s.name for s in sc.stack.controllers] == ["passthrough"]
+
+
+def test_ecu_vehicle_set_errors_name_the_scenario_field():
+    with pytest.raises(ConfigError) as err:
+        _scenario(**{"ecu.vehicle_set.mass.cg_height": -1.0})
+    assert str(COAST) in str(err.value) and "ecu.vehicle_set.mass.cg_height" in err.value.field

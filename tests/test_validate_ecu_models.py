@@ -28,12 +28,16 @@ CAL = plugin_context("seed000_ev").calibration
 BIKE = BicycleModel.from_calibration(CAL)
 
 
+@pytest.mark.parametrize("aligning", [False, True])
 @pytest.mark.parametrize("vx", [5.0, 15.0, 30.0])
-def test_references_equal_the_bicycle_models_steady_state(vx):
-    a, b = BIKE.state_matrices(vx)
+def test_references_equal_the_bicycle_models_steady_state(vx, aligning):
+    """With and without the tyres' pneumatic trails (the aligning moments move the axle forces)."""
+    bike = BicycleModel.from_calibration(CAL, aligning=aligning)
+    assert (bike.trail_front > 0) == aligning
+    a, b = bike.state_matrices(vx)
     delta = 0.01
     vy, r = np.linalg.solve(a, -b * delta)
-    yaw, slip = YawReference.from_bicycle(BIKE), SideslipReference.from_bicycle(BIKE)
+    yaw, slip = YawReference.from_bicycle(bike), SideslipReference.from_bicycle(bike)
     assert float(yaw.steady_state(delta, vx)) == pytest.approx(r, rel=1e-9)
     assert float(slip.steady_state(delta, vx)) == pytest.approx(vy / vx, rel=1e-9)
 

@@ -5,7 +5,8 @@ estimators never see. Cases and tolerances (the issue's targets):
 
 * 0.8 g braking from 100 km/h on dry asphalt and a launch on snow holding 20 % mean wheel
   slip, production sensors: RMS speed error below 0.1 m/s for the fuzzy (seed 001) and the
-  Kalman estimator, where the naive mean of the wheel speeds is off by more than 1 m/s;
+  Kalman estimator, over the run and over its event (where the wheels do not roll freely),
+  where the naive mean of the wheel speeds is off by more than 1 m/s;
 * the same stop with the ECU calibrated 15 % heavier on another tyre (6.4 % smaller radius):
   every wheel-based estimate is off by more than 1 m/s RMS (the calibration reaches the
   estimators; nothing reads the truth);
@@ -32,19 +33,28 @@ def runs():
     return {n: vehsim.run(vehsim.load_scenario(SCENARIOS / f"{n}.toml", **{"output.rrd": False})) for n in names}
 
 
-def _errors(res, pid):
+def _errors(res, pid, where=None):
     e = res[f"est.{pid}.vx"] - res["vx"]
-    e = e[np.isfinite(e)]
+    e = e[np.isfinite(e) & (True if where is None else where)]
     return float(np.sqrt(np.mean(e * e))), float(np.max(np.abs(e)))
+
+
+def _event(res):
+    """Where the wheels do not roll freely (true |kappa| > 0.01 or |ax| > 1 m/s^2, moving)."""
+    kappa = np.max(np.abs([res[f"kappa_{w}"] for w in ("fl", "fr", "rl", "rr")]), axis=0)
+    return ((kappa > 0.01) | (np.abs(res["ax"]) > 1.0)) & (res["vx"] > 1.0)
 
 
 @pytest.mark.parametrize("case", ["speed_estimation_braking", "speed_estimation_launch"])
 def test_speed_estimators_meet_the_target_where_the_wheels_do_not(runs, case):
     res = runs[case]
     assert res.ok
+    hard = _event(res)
+    assert np.mean(hard) > 0.4                       # the case is mostly braking / slipping
     for pid in ("fuzzy", "kalman"):
         rms, peak = _errors(res, pid)
         assert rms < 0.1 and peak < 0.3, (case, pid, rms, peak)
+        assert _errors(res, pid, hard)[0] < 0.1, (case, pid, "during the event")
     assert _errors(res, "naive")[1] > 1.0
     m = res.metrics["metrics"]
     assert m["est_kalman_vx_error_rms"]["value"] == pytest.approx(_errors(res, "kalman")[0], rel=1e-9)

@@ -99,7 +99,7 @@ def write_outputs(result: RunResult, out: Path, band=None, hit_cones=()) -> None
         if timing:
             result.paths["timing"] = write_parquet(out / "ecu_timing.parquet",
                                                    {"t": result.channels["t"]} | timing, meta)
-    if f.output.rrd:
+    if f.output.rrd and result.channels["t"].size:    # a run that never started has nothing to show
         geo = corner_geometry(scenario.vehicle, scenario.tyre)
         track = scenario.track()
         lay = scenario.track_layout()

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -60,17 +61,25 @@ def scaled_mass(vehicle: VehicleSpec, scale: float) -> VehicleSpec:
     return dataclasses.replace(vehicle, mass=mass)
 
 
+def _frozen(values) -> np.ndarray:
+    """A read-only float array: calibration data every plug-in shares must not change."""
+    a = np.array(values, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
 def tyre_data(tyre: MagicFormulaTyre, vehicle: VehicleSpec) -> TyreData:
-    """The ECU's :class:`TyreData` of ``tyre`` on ``vehicle`` (figures at its static loads)."""
+    """The ECU's :class:`TyreData` of ``tyre`` on ``vehicle`` (figures at its static loads);
+    its arrays are read-only and its parameters a read-only mapping."""
     loads = vehicle.static_wheel_loads
     spin = tyre.longvl / tyre.unloaded_radius  # free rolling at the file's reference speed
-    radius = np.array([effective_rolling_radius(tyre.p, fz, spin, 0.0) for fz in loads])
-    params = {key: float(tyre.p[i]) for key, i in INDEX.items()}
+    radius = [effective_rolling_radius(tyre.p, fz, spin, 0.0) for fz in loads]
+    params = MappingProxyType({key: float(tyre.p[i]) for key, i in INDEX.items()})
     return TyreData(name=tyre.name, source=str(tyre.source), params=params, side=tyre.side,
-                    unloaded_radius=tyre.unloaded_radius, rolling_radius=radius,
-                    cornering_stiffness=np.asarray(cornering_stiffness(tyre, loads), float),
-                    slip_stiffness=np.asarray(longitudinal_slip_stiffness(tyre, loads), float),
-                    pneumatic_trail=np.asarray(pneumatic_trail(tyre, loads), float))
+                    unloaded_radius=tyre.unloaded_radius, rolling_radius=_frozen(radius),
+                    cornering_stiffness=_frozen(cornering_stiffness(tyre, loads)),
+                    slip_stiffness=_frozen(longitudinal_slip_stiffness(tyre, loads)),
+                    pneumatic_trail=_frozen(pneumatic_trail(tyre, loads)))
 
 
 def calibration_of(vehicle: VehicleSpec, tyre: MagicFormulaTyre, sources: dict | None = None) -> Calibration:
@@ -89,11 +98,16 @@ def load_calibration(table: EcuTable, scenario_vehicle: str, source, *, relative
     except ConfigError as exc:
         if exc.field == "vehicle":
             raise ConfigError(source, "ecu.vehicle", name, exc.allowed) from None
+        top = exc.field.split(".", 1)[0]
+        if top in table.vehicle_set or exc.field.startswith("suspension"):
+            # the ECU's own override made its vehicle invalid: say so against the scenario
+            raise ConfigError(source, f"ecu.vehicle_set.{exc.field}", exc.value,
+                              f"{exc.allowed} (the ECU's vehicle {name} with ecu.vehicle_set)") from None
         raise
     vehicle = scaled_mass(vehicle, table.mass_scale)
     tyre_name = table.tyre or vehicle.wheel.tyre
-    path = resolve_tyre(relative(tyre_name) if table.tyre else tyre_name, source,
-                        "ecu.tyre" if table.tyre else "tyre")
+    path = resolve_tyre(relative(tyre_name) if table.tyre else tyre_name,
+                        source if table.tyre else vehicle.source, "ecu.tyre" if table.tyre else "wheel.tyre")
     tyre = MagicFormulaTyre.from_tir(path)
     sources = {"vehicle": str(vehicle.source), "tyre": str(Path(path))}
     if table.vehicle_set:

@@ -1,7 +1,7 @@
 """The ECU contract: what drivers, estimators and controller layers receive and return.
 
-This is the only vehsim module that ``controllers/`` imports (``tests/test_ecu_boundary.py``
-checks it). Plug-ins see a :class:`SensorFrame` (measured signals with the noise, bias, rate
+This is the only vehsim module that ``controllers/`` imports (``tests/test_plugins.py``
+checks it, by AST). Plug-ins see a :class:`SensorFrame` (measured signals with the noise, bias, rate
 and latency of the sensor suite, and which of them are fresh this tick), the estimates they
 declared as inputs, and, at reset, a :class:`PluginContext` with the ECU's own
 :class:`Calibration` (its vehicle and tyre files, never the scenario's changes to the truth).
@@ -37,6 +37,7 @@ and is registered under the entry-point group ``vehsim.drivers``, ``vehsim.estim
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Protocol, runtime_checkable
 
@@ -266,7 +267,8 @@ class Calibration:
 @dataclass(frozen=True, eq=False)
 class PluginContext:
     """Given to each plug-in at reset: its calibration data, its own period [s], the
-    scenario seed, the course (``track``, when the scenario has one) and its id.
+    scenario seed (``rng()`` gives a generator of the plug-in's own), the course (``track``,
+    its own copy, when the scenario has one) and its id.
 
     Drivers (plant side, the test driver) get the scenario's vehicle as ``calibration.vehicle``;
     estimators and controller layers get the ECU's calibration.
@@ -281,6 +283,11 @@ class PluginContext:
     @property
     def vehicle(self) -> VehicleSpec:
         return self.calibration.vehicle
+
+    def rng(self) -> np.random.Generator:
+        """A random generator of this plug-in's own: seeded by the scenario seed and the id,
+        so two plug-ins never share a stream and a run stays reproducible."""
+        return np.random.default_rng([self.seed, zlib.crc32(self.id.encode())])
 
 
 # ---- declarations -------------------------------------------------------------------------

@@ -128,10 +128,12 @@ def expand_stack(data: dict, source) -> dict:
     name = data.pop("stack")
     if not isinstance(name, str):
         raise ConfigError(source, "stack", name, "a stack file name or .toml path")
+    if is_default_controller(data.get("controller")):
+        del data["controller"]          # [controller] name = "passthrough" only restates the default
     for key in ("estimators", "controllers", "estimator", "controller"):
         if key in data:
-            raise ConfigError(source, key, "...", f"the scenario takes its stack from '{name}': "
-                              f"change the stack file, or override with --set {key}...")
+            raise ConfigError(source, key, data[key], f"the scenario takes its stack from '{name}': "
+                              f"define the stages in the stack file, or remove 'stack'")
     path = stack_path(name, source)
     table = load_toml(path)
     from_mapping(StackFile, table, path)
@@ -139,6 +141,14 @@ def expand_stack(data: dict, source) -> dict:
     data["controllers"] = [dict(t) for t in table.get("controllers", [])]
     data["_stack_file"] = str(path)
     return data
+
+
+def is_default_controller(table) -> bool:
+    """A single [controller] table that only names the default, passthrough: it gives way to a
+    stack file or [[controllers]] (24 bundled scenarios carry it)."""
+    if isinstance(table, StageSpec):
+        return table == StageSpec(name="passthrough")
+    return isinstance(table, dict) and table == {"name": "passthrough"}
 
 
 def default_id(name: str) -> str:
@@ -156,8 +166,10 @@ def stage_tables(data_estimators, data_controllers, legacy_estimator, legacy_con
         raise ConfigError(source, "estimator", legacy_estimator.name,
                           "give either [estimator] or [[estimators]], not both")
     if legacy_controller is not None and data_controllers:
-        raise ConfigError(source, "controller", legacy_controller.name,
-                          "give either [controller] or [[controllers]], not both")
+        if not is_default_controller(legacy_controller):
+            raise ConfigError(source, "controller", legacy_controller.name,
+                              "give either [controller] or [[controllers]], not both")
+        legacy_controller = None
     est = [(f"estimators[{i}]", s) for i, s in enumerate(data_estimators)]
     if legacy_estimator is not None and legacy_estimator.name != "none":
         est = [("estimator", legacy_estimator)]
@@ -174,12 +186,25 @@ def _outputs(cls) -> dict[str, Signal]:
 
 
 def _check_declared(kind: str, cls, where: str, source) -> None:
+    """A plug-in class declares typed options, its outputs (estimators) or what it takes and
+    produces (layers), and channel names that are unique."""
     needed = ("OUTPUTS",) if kind == "estimator" else ("ACCEPTS", "PRODUCES")
     missing = [a for a in needed if not hasattr(cls, a)]
+    if getattr(cls, "Options", None) is None and not hasattr(cls, "from_options"):
+        missing.append("Options (a frozen dataclass of param() fields)")
     if missing:
         raise ConfigError(source, f"{where}.name", cls.__name__,
                           f"not a vehsim {kind} plug-in: declare {', '.join(missing)} "
                           f"(see vehsim.ecu_api)")
+    names = [c for s in tuple(getattr(cls, "OUTPUTS", ())) + tuple(getattr(cls, "SIGNALS", ()))
+             for c in s.channel_names()]
+    if kind == "controller":
+        names += list(cls.PRODUCES.CHANNELS)      # a layer above the last records its output
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ConfigError(source, f"{where}.name", cls.__name__,
+                          f"declares the channel name(s) {', '.join(twice)} twice (outputs, signals "
+                          f"and, for a layer, its output's {', '.join(cls.PRODUCES.CHANNELS) if kind == 'controller' else ''})")
 
 
 def _bind(stage_id: str, where: str, declared: tuple[Input, ...], table: dict,
@@ -198,7 +223,9 @@ def _bind(stage_id: str, where: str, declared: tuple[Input, ...], table: dict,
             if not isinstance(ref, str) or "." not in ref:
                 raise ConfigError(source, field_name, ref, 'a reference "<estimator id>.<output>"')
             pid, _, out_name = ref.partition(".")
-            if pid not in producers or pid == stage_id:
+            if pid == stage_id:
+                raise ConfigError(source, field_name, ref, "an estimator cannot consume its own output")
+            if pid not in producers:
                 known = ", ".join(p for p in producers if p != stage_id) or "none"
                 raise ConfigError(source, field_name, ref, f"no estimator with id '{pid}'; estimators: {known}")
             outputs = _outputs(producers[pid])

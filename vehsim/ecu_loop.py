@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vehsim.ecu_api import (SENSOR_GROUPS, ActuatorCommand, DriverDemand, Inputs, PluginContext,
-                            SensorFrame, Signal)
+from vehsim.ecu_api import (SENSOR_GROUPS, ActuatorCommand, ChassisDemand, DriverDemand, Inputs,
+                            PluginContext, SensorFrame, Signal)
 
 COMPUTE_CHANNEL = "compute_us"
 
@@ -84,7 +84,11 @@ def _fill(row: np.ndarray, values, slots, who: str) -> None:
                               f"or SIGNALS)" if extra else f"{who} did not return all its declared values")
         for name, j, per_wheel in slots:
             if per_wheel:
-                row[j:j + 4] = values[name]
+                v = values[name]
+                if np.shape(v) != (4,):
+                    raise PluginError(f"{who} returned {name!r} of shape {np.shape(v)}: a per-wheel "
+                                      f"signal is 4 values (fl fr rl rr)")
+                row[j:j + 4] = v
             else:
                 row[j] = values[name]
     except KeyError as exc:
@@ -118,9 +122,15 @@ def frame_since_last_update(frame: SensorFrame, fresh_since: np.ndarray) -> Sens
     accumulates the flags of those ticks and is cleared."""
     np.logical_or(fresh_since, frame.fresh, out=fresh_since)
     if not np.array_equal(fresh_since, frame.fresh):
-        frame = dataclasses.replace(frame, fresh=fresh_since.copy())
+        fresh = fresh_since.copy()
+        fresh.flags.writeable = False
+        frame = dataclasses.replace(frame, fresh=fresh)
     fresh_since[:] = False
     return frame
+
+
+# the per-wheel arrays of the outputs layers return, checked for shape (4,)
+_WHEEL_ARRAYS = {ActuatorCommand: ("torque", "brake_pressure"), ChassisDemand: ("torque_min", "torque_max")}
 
 
 def _every(rate_hz: float, dt: float) -> int:
@@ -137,9 +147,12 @@ class EcuStack:
         self.driver_every = _every(self.driver.rate_hz, dt)
         self.driver_log = SignalLog("driver", DriverDemand.CHANNELS, n_steps // self.driver_every + 1)
         self._driver_fresh = np.zeros(len(SENSOR_GROUPS), bool)
-        track, seed = scenario.track(), scenario.file.seed
-        self.driver.reset(PluginContext(scenario.driver_calibration, self.driver_every * dt, seed,
-                                        track, "driver"))
+        self._driver_label = f"driver '{scenario.file.driver.name}'"
+        seed = scenario.file.seed
+        # Each plug-in gets its own copy of the course: none can change another's.
+        self._contexts = [(self._driver_label, self.driver,
+                           PluginContext(scenario.driver_calibration, self.driver_every * dt, seed,
+                                         scenario.track(), "driver"))]
         # The estimate bus: every estimator output in one vector, read by consumers' Inputs.
         where, size = {}, 0
         for stage in stack.estimators:
@@ -156,7 +169,8 @@ class EcuStack:
         last_layer = stack.controllers[-1] if stack.controllers else None
         for stage in stack.estimators + stack.controllers:
             unit = self._unit(stage, scenario.source, where, n_steps, stage is last_layer)
-            unit.plugin.reset(PluginContext(scenario.calibration, unit.every * dt, seed, track, stage.id))
+            self._contexts.append((unit.label, unit.plugin, PluginContext(
+                scenario.calibration, unit.every * dt, seed, scenario.track(), stage.id)))
             if stage.kind == "estimator":
                 bus_slots = [(where[(stage.id, s.name)], j, s.per_wheel)
                              for s, (_, j, _) in zip(stage.cls.OUTPUTS, unit.slots)]
@@ -173,6 +187,14 @@ class EcuStack:
         self._driver_accumulates = self.driver_every != self.tick_every
         self.demand = DriverDemand()
         self.command = ActuatorCommand()
+
+    def reset(self) -> None:
+        """Reset every plug-in with its context (a PluginError names the one that raised)."""
+        for label, plugin, ctx in self._contexts:
+            try:
+                plugin.reset(ctx)
+            except Exception as exc:
+                raise PluginError(f"{type(exc).__name__} in {label} reset: {exc}") from exc
 
     def _unit(self, stage, source, where: dict, n_steps: int, last: bool) -> _Unit:
         """A fresh plug-in of ``stage`` with its recording (declared outputs and signals; a
@@ -198,8 +220,14 @@ class EcuStack:
         """Run every plug-in due at step ``k``; the new command if the last layer ran."""
         t = k * self.dt
         if k % self.driver_every == 0:
-            self.demand = self.driver.update(t, frame_since_last_update(frame, self._driver_fresh)
-                                             if self._driver_accumulates else frame)
+            own = frame_since_last_update(frame, self._driver_fresh) if self._driver_accumulates else frame
+            try:
+                demand = self.driver.update(t, own)
+            except Exception as exc:
+                raise PluginError(f"{type(exc).__name__} in {self._driver_label}: {exc}") from exc
+            if not isinstance(demand, DriverDemand):
+                raise PluginError(f"{self._driver_label} returned {type(demand).__name__}, not a DriverDemand")
+            self.demand = demand
             self.demand.write(self.driver_log.row)
             self.driver_log.commit(k)
         else:
@@ -256,6 +284,10 @@ class EcuStack:
         produces = type(unit.plugin).PRODUCES
         if not isinstance(output, produces):
             raise PluginError(f"{unit.label} returned {type(output).__name__}, declared {produces.__name__}")
+        for name in _WHEEL_ARRAYS.get(produces, ()):
+            if np.shape(getattr(output, name)) != (4,):
+                raise PluginError(f"{unit.label} returned {produces.__name__}.{name} of shape "
+                                  f"{np.shape(getattr(output, name))}, not (4,) (fl fr rl rr)")
         row = unit.log.row
         if last:
             _fill(row, log, unit.slots, unit.label)

@@ -366,14 +366,15 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
                               "the path_follow driver reads its position from GNSS: set true")
     if f.driver.name == "none":
         raise ConfigError(source, "driver.name", "none", "a scenario needs a driver")
+    stage_source = stack_file or source      # a stack file's stages are reported against it
     stack = resolve_stack(*stage_tables(f.estimators, f.controllers, f.estimator, f.controller, source),
-                          source, stack_file)
+                          stage_source, stack_file)
     calibration = load_calibration(f.ecu, f.vehicle, source, relative=lambda p: _relative(p, source))
     scenario = Scenario(f, str(source or "<inline>"), vehicle, tyre, tyre_model, road, sensors, faults,
                         data, stack, calibration, calibration_of(vehicle, tyre))
     # unknown plug-ins, bad options or rates fail here, before anything runs
     check_rate(scenario.plugin("driver"), f.plant.dt, source, "driver.options.rate_hz")
-    validate_options(stack, source, f.plant.dt)
+    validate_options(stack, stage_source, f.plant.dt)
     return scenario
 
 

@@ -249,6 +249,9 @@ class SensorSuite:
             self._noise, self._quantum, self._every, self._lag, self._state, wheel, accel, swa, gnss,
             self._values, self._normals, self._n_used, self._fresh, self._stamp)
         buf = self._buffer.copy()
+        buf.flags.writeable = False          # a frame is what was measured: no plug-in changes it
+        fresh = self._fresh.copy()
+        fresh.flags.writeable = False
         v = buf[:self._values.size]
         if gnss_sampled:
             instant = int(self._state[6, 1])
@@ -257,7 +260,7 @@ class SensorSuite:
         return SensorFrame(t=k * self.dt, accel=v[0:3], gyro=v[3:6], wheel_speed=v[wheel:wheel + 4],
                            wheel_accel=v[accel:accel + 4], steer=v[accel + 4:accel + 8],
                            steering_wheel_angle=steering_wheel_angle, motor_torque=v[swa + 1:swa + 5],
-                           brake_pressure=v[swa + 5:swa + 9], gnss=self._fix, fresh=self._fresh.copy(),
+                           brake_pressure=v[swa + 5:swa + 9], gnss=self._fix, fresh=fresh,
                            stamp=buf[self._values.size:], _values=v)
 
     def values(self, frame: SensorFrame) -> np.ndarray:

@@ -70,6 +70,11 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
     plant.reset(f.initial.state())
     sensors = SensorSuite(scenario.sensors, dt, f.seed)
     ecu = EcuStack(scenario, dt, n)
+    status, failure = "ok", None
+    try:
+        ecu.reset()
+    except PluginError as exc:  # a plug-in that cannot start: a failed run at t = 0
+        status, failure = "failed", {"time": 0.0, "cause": str(exc)}
     tick = ecu.tick_every
     # Load (or compile) the sensor kernel now, so the run's wall time measures simulation only.
     SensorSuite(scenario.sensors, dt, f.seed).sample(0, np.zeros((1, ch.N_TRUTH)), 0.0)
@@ -77,7 +82,6 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
     # Filled (not np.zeros) so the pages are mapped now, not by page faults inside the loop.
     rec = np.full((n, ch.N_TRUTH), np.nan)
     sensor_log = SignalLog("sensor", tuple(sensors.names), n // tick + 1)
-    status, failure = "ok", None
     bar = None
     if progress:
         from tqdm import tqdm   # only with a progress bar
@@ -87,7 +91,7 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
     t0 = time.perf_counter()
     with attached(plant):
         k = 0  # steps done
-        while k < n:
+        while k < n and status == "ok":
             # MuJoCo runs the steps up to the next ECU tick in its own loop.
             steps = 1 if k == 0 else min(tick, n - k)
             code = plant.advance(rec, steps)

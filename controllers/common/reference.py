@@ -22,9 +22,6 @@ from vehsim.ecu_api import GRAVITY
 SEED000_YAW_MARGIN = 0.85  # seed 000 eq 31: safety factor on the friction limit mu g / vx
 
 
-SEED000_YAW_MARGIN = 0.85  # seed 000 eq 31: safety factor on the friction limit mu g / vx
-
-
 @dataclass(frozen=True)
 class YawReference:
     """Parameters of the seed 000 reference yaw rate (eqs 29-31).
@@ -86,7 +83,10 @@ class SideslipReference:
 
     Seed 003 writes eq 6 with ``+ m a_f vx^2 / (C_cr l)`` and its C_cr < 0; here ``c_rear`` is
     the positive axle stiffness [N/rad], hence the minus sign. ``lf``, ``lr`` [m], ``mass``
-    [kg], ``stability_factor`` K [s^2/m^2] as in :class:`YawReference`.
+    [kg], ``stability_factor`` K [s^2/m^2] as in :class:`YawReference`. With pneumatic trails
+    (``BicycleModel`` with ``aligning``) the axle forces act at lf' = lf - t_f and lr + t_r
+    from the CG: the m lf vx^2 / (C_r l) term then reads m lf' vx^2 / (C_r L'),
+    L' = lf' + lr + t_r (``moment_lf``, ``moment_wheelbase``; default lf and l).
     """
 
     mass: float
@@ -95,26 +95,35 @@ class SideslipReference:
     c_rear: float
     stability_factor: float
     gravity: float = GRAVITY
+    moment_lf: float | None = None
+    moment_wheelbase: float | None = None
 
     @classmethod
     def from_bicycle(cls, model) -> SideslipReference:
-        """From a :class:`controllers.common.bicycle.BicycleModel` (its K and rear stiffness)."""
-        return cls(model.mass, model.lf, model.lr, model.c_rear, model.understeer_gradient / model.wheelbase)
+        """From a :class:`controllers.common.bicycle.BicycleModel` (its K, rear stiffness and trails)."""
+        lf_moment = model.lf - model.trail_front
+        return cls(model.mass, model.lf, model.lr, model.c_rear, model.understeer_gradient / model.wheelbase,
+                   moment_lf=lf_moment, moment_wheelbase=lf_moment + model.lr + model.trail_rear)
+
+    def _rear_term(self) -> float:
+        """m lf' / (C_r L') [s^2/m]: the rear axle's share of the speed-dependent sideslip."""
+        lf = self.lf if self.moment_lf is None else self.moment_lf
+        l = self.lf + self.lr if self.moment_wheelbase is None else self.moment_wheelbase
+        return self.mass * lf / (self.c_rear * l)
 
     def steady_state(self, delta_f, vx):
         """Eq 6: beta_d [rad] at front road-wheel angle ``delta_f`` [rad] and speed ``vx`` [m/s]."""
         vx = np.asarray(vx, dtype=float)
         l = self.lf + self.lr
-        num = self.lr - self.mass * self.lf * vx * vx / (self.c_rear * l)
+        num = self.lr - self._rear_term() * vx * vx
         return num * np.asarray(delta_f, dtype=float) / (l * (1.0 + self.stability_factor * vx * vx))
 
     def limit(self, mu, vx):
         """Eq 7: the largest |beta| the road allows [rad]; +inf at vx <= 0."""
         vx = np.asarray(vx, dtype=float)
-        l = self.lf + self.lr
         with np.errstate(divide="ignore"):
             bound = np.asarray(mu, dtype=float) * self.gravity * np.abs(
-                self.lr / (vx * vx) - self.mass * self.lf / (self.c_rear * l))
+                self.lr / (vx * vx) - self._rear_term())
         return np.where(vx > 0, bound, np.inf)
 
     def __call__(self, delta_f, vx, mu):

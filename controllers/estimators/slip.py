@@ -2,7 +2,8 @@
 
 For each wheel, its ground speed V_i from the speed estimate and the measured yaw rate and
 steer (vy ~ 0), and its circumferential speed r omega_i from the measured wheel speed and
-the tyre's calibrated radius:
+the tyre's calibrated radius (times a learned radius scale, when a speed estimator publishes
+one: ``radius_scale``, optional):
 
     kappa_i = (r omega_i - V_i) / max(|V_i|, epsilon)              the ISO slip (as the plant's)
     slip_i  = (r omega_i - V_i) / max(|r omega_i|, |V_i|, epsilon)  seed 002 eq 2.15, in [-1, 1]
@@ -31,7 +32,9 @@ class WheelSlip:
     """Longitudinal slip of each wheel from the speed estimate it consumes (``vx``)."""
 
     Options = WheelSlipOptions
-    INPUTS = (Input("vx", "m/s", "CG forward speed estimate"),)
+    INPUTS = (Input("vx", "m/s", "CG forward speed estimate"),
+              Input("radius_scale", "-", "learned tyre radius / calibration radius (default 1)",
+                    optional=True))
     OUTPUTS = (Signal("kappa", "-", "ISO slip (r omega - V) / |V|", per_wheel=True),
                Signal("slip", "-", "seed 002 eq 2.15 slip, in [-1, 1]", per_wheel=True))
     SIGNALS = ()
@@ -46,6 +49,6 @@ class WheelSlip:
     def update(self, t, sensors, inputs, last_command):
         eps = self.options.epsilon
         ground = wheel_ground_speed(inputs["vx"], 0.0, sensors.yaw_rate, sensors.steer, self._xy)
-        circ = sensors.wheel_speed * self._radius
+        circ = sensors.wheel_speed * self._radius * inputs.get("radius_scale", 1.0)
         kappa = (circ - ground) / np.maximum(np.abs(ground), eps)
         return {"kappa": kappa, "slip": slip_ratio(sensors.wheel_speed, self._radius, ground, eps)}
