@@ -40,10 +40,17 @@ class NanTorque(_Layer):
         return ActuatorCommand(torque=np.full(4, value)), {}
 
 
+@dataclass(frozen=True, kw_only=True)
+class RaisesOptions(TimedOptions):
+    at: float = param(0.3, unit="s", lo=0.0, doc="when the controller raises")
+
+
 class Raises(_Layer):
     """A controller that fails at ``at``: the run must stop, marked failed, outputs kept."""
 
-    def __init__(self, options: TimedOptions = TimedOptions(at=0.3)):
+    Options = RaisesOptions
+
+    def __init__(self, options: RaisesOptions = RaisesOptions()):
         self.rate_hz, self.t_fail = options.rate_hz, options.at
 
     def update(self, t, sensors, inputs, upstream, demand):

@@ -101,7 +101,7 @@ def test_info_and_list_describe_plug_ins(capsys):
     info = json.loads(capsys.readouterr().out)
     gate = next(o for o in info["options"] if o["name"] == "gate")
     assert (gate["default"], gate["unit"], gate["allowed"]) == (3.0, "-", "[0.5, 100]")
-    assert [o["name"] for o in info["outputs"]] == ["vx"] and info["outputs"][0]["unit"] == "m/s"
+    assert [o["name"] for o in info["outputs"]] == ["vx", "radius_scale"] and info["outputs"][0]["unit"] == "m/s"
     assert any(s["name"] == "innovation" and s["per_wheel"] for s in info["signals"])
     assert main(["info", "--plugin", "wheel_slip"]) == 0
     text = capsys.readouterr().out

@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import MappingProxyType
 
 import numpy as np
 
@@ -61,6 +60,19 @@ def scaled_mass(vehicle: VehicleSpec, scale: float) -> VehicleSpec:
     return dataclasses.replace(vehicle, mass=mass)
 
 
+class FrozenParams(dict):
+    """A dict that refuses changes (and still pickles, unlike MappingProxyType: scenarios go
+    to sweep worker processes)."""
+
+    def _refuse(self, *args, **kwargs):
+        raise TypeError("the ECU's tyre parameters are read-only")
+
+    __setitem__ = __delitem__ = clear = pop = popitem = setdefault = update = _refuse  # type: ignore[assignment]
+
+    def __reduce__(self):
+        return FrozenParams, (dict(self),)
+
+
 def _frozen(values) -> np.ndarray:
     """A read-only float array: calibration data every plug-in shares must not change."""
     a = np.array(values, dtype=float)
@@ -74,7 +86,7 @@ def tyre_data(tyre: MagicFormulaTyre, vehicle: VehicleSpec) -> TyreData:
     loads = vehicle.static_wheel_loads
     spin = tyre.longvl / tyre.unloaded_radius  # free rolling at the file's reference speed
     radius = [effective_rolling_radius(tyre.p, fz, spin, 0.0) for fz in loads]
-    params = MappingProxyType({key: float(tyre.p[i]) for key, i in INDEX.items()})
+    params = FrozenParams({key: float(tyre.p[i]) for key, i in INDEX.items()})
     return TyreData(name=tyre.name, source=str(tyre.source), params=params, side=tyre.side,
                     unloaded_radius=tyre.unloaded_radius, rolling_radius=_frozen(radius),
                     cornering_stiffness=_frozen(cornering_stiffness(tyre, loads)),
