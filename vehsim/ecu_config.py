@@ -70,10 +70,6 @@ class Stage:
     def create(self, source):
         return create(self.kind, self.name, self.options, source, f"{self.where}.options")
 
-    @property
-    def inputs(self) -> tuple[Input, ...]:
-        return tuple(getattr(self.cls, "INPUTS", ()))
-
 
 @dataclass(frozen=True)
 class StackSpec:
