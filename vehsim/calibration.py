@@ -110,9 +110,8 @@ def load_calibration(table: EcuTable, scenario_vehicle: str, source, *, relative
     except ConfigError as exc:
         if exc.field == "vehicle":
             raise ConfigError(source, "ecu.vehicle", name, exc.allowed) from None
-        top = exc.field.split(".", 1)[0]
-        if top in table.vehicle_set or exc.field.startswith("suspension"):
-            # the ECU's own override made its vehicle invalid: say so against the scenario
+        if table.vehicle_set:
+            # report it against the scenario field the ECU's overrides came from
             raise ConfigError(source, f"ecu.vehicle_set.{exc.field}", exc.value,
                               f"{exc.allowed} (the ECU's vehicle {name} with ecu.vehicle_set)") from None
         raise
@@ -126,4 +125,4 @@ def load_calibration(table: EcuTable, scenario_vehicle: str, source, *, relative
         sources["vehicle_set"] = repr(table.vehicle_set)
     if table.mass_scale != 1.0:
         sources["mass_scale"] = f"{table.mass_scale:g}"
-    return Calibration(vehicle=vehicle, tyre=tyre_data(tyre, vehicle), sources=sources)
+    return calibration_of(vehicle, tyre, sources)

@@ -199,8 +199,8 @@ def _check_declared(kind: str, cls, where: str, source) -> None:
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
         raise ConfigError(source, f"{where}.name", cls.__name__,
-                          f"declares the channel name(s) {', '.join(twice)} twice (outputs, signals "
-                          f"and, for a layer, its output's {', '.join(cls.PRODUCES.CHANNELS) if kind == 'controller' else ''})")
+                          f"declares the channel name(s) {', '.join(twice)} twice (its outputs, "
+                          f"signals and, for a layer, the channels of what it produces share one prefix)")
 
 
 def _bind(stage_id: str, where: str, declared: tuple[Input, ...], table: dict,
@@ -222,7 +222,7 @@ def _bind(stage_id: str, where: str, declared: tuple[Input, ...], table: dict,
             if pid == stage_id:
                 raise ConfigError(source, field_name, ref, "an estimator cannot consume its own output")
             if pid not in producers:
-                known = ", ".join(p for p in producers if p != stage_id) or "none"
+                known = ", ".join(producers) or "none"
                 raise ConfigError(source, field_name, ref, f"no estimator with id '{pid}'; estimators: {known}")
             outputs = _outputs(producers[pid])
             if out_name not in outputs:

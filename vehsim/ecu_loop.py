@@ -143,7 +143,7 @@ class EcuStack:
     def __init__(self, scenario, dt: float, n_steps: int):
         stack = scenario.stack
         self.dt = dt
-        self.driver = scenario.plugin("driver")
+        self.driver = scenario.driver()
         self.driver_every = _every(self.driver.rate_hz, dt)
         self.driver_log = SignalLog("driver", DriverDemand.CHANNELS, n_steps // self.driver_every + 1)
         self._driver_fresh = np.zeros(len(SENSOR_GROUPS), bool)

@@ -307,10 +307,9 @@ class Scenario:
             return Track()
         return Track(path=self.file.track.reference_path(lay, self.vehicle), cones=lay.cones.copy())
 
-    def plugin(self, kind: str = "driver"):
-        """A fresh instance of the scenario's driver (the ECU stack: ``vehsim.ecu_loop``)."""
-        if kind != "driver":
-            raise ValueError("only the driver is a single plug-in; the ECU stack is scenario.stack")
+    def driver(self):
+        """A fresh instance of the scenario's driver (the ECU stack is ``stack``, built by
+        ``vehsim.ecu_loop``)."""
         spec: PluginSpec = self.file.driver
         return create("driver", spec.name, spec.options, self.source, "driver.options")
 
@@ -373,7 +372,7 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     scenario = Scenario(f, str(source or "<inline>"), vehicle, tyre, tyre_model, road, sensors, faults,
                         data, stack, calibration, calibration_of(vehicle, tyre))
     # unknown plug-ins, bad options or rates fail here, before anything runs
-    check_rate(scenario.plugin("driver"), f.plant.dt, source, "driver.options.rate_hz")
+    check_rate(scenario.driver(), f.plant.dt, source, "driver.options.rate_hz")
     validate_options(stack, stage_source, f.plant.dt)
     return scenario
 

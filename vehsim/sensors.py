@@ -98,21 +98,6 @@ def sensor_channel_names(spec: SensorSuiteSpec) -> list[str]:
     return names
 
 
-_UNIT_OF = {"ax": "m/s^2", "ay": "m/s^2", "az": "m/s^2", "roll_rate": "rad/s", "pitch_rate": "rad/s",
-            "yaw_rate": "rad/s", "wheel_speed": "rad/s", "wheel_accel": "rad/s^2", "steer": "rad",
-            "steering_wheel_angle": "rad", "motor_torque": "N m", "brake_pressure": "bar",
-            "gnss_x": "m", "gnss_y": "m", "gnss_vx": "m/s", "gnss_vy": "m/s", "gnss_heading": "rad"}
-
-
-def sensor_channel_units(spec: SensorSuiteSpec) -> dict[str, str]:
-    """``sensor.<name>`` -> unit, for this suite's channels."""
-    out = {}
-    for name in sensor_channel_names(spec):
-        base = name if name in _UNIT_OF else name.rsplit("_", 1)[0]
-        out[f"sensor.{name}"] = _UNIT_OF[base]
-    return out
-
-
 # Groups in the order of the channel vector; each samples its truth columns on its own grid.
 _GROUPS = SENSOR_GROUPS
 _NOISE_BLOCK = 1 << 14  # standard normals drawn per refill of the noise buffer
@@ -196,6 +181,11 @@ class SensorSuite:
         if g.enabled:
             layout["gnss"] = (gnss_spec, [("x", "gnss_x"), ("y", "gnss_y"), ("vx", "gnss_vx"),
                                           ("vy", "gnss_vy"), ("yaw", "gnss_heading")])
+        # Each channel has the unit of the truth it measures (the channel contract, vehsim.channels).
+        self.units = {f"sensor.{channel}": ch.UNITS[truth] for _, comps in layout.values()
+                      for truth, channel in comps}
+        self.units |= {f"sensor.wheel_accel_{w}": "rad/s^2" for w in wheels}
+        self.units["sensor.steering_wheel_angle"] = "rad"
         col, pos, grp, bias, noise, quantum, every, lag = [], [], [], [], [], [], [], []
         for gi, name in enumerate(_GROUPS):
             if name not in layout:

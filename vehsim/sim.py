@@ -25,7 +25,7 @@ from vehsim import channels as ch
 from vehsim.ecu_loop import EcuStack, PluginError, SignalLog
 from vehsim.plant import BAD_QACC, OK, STATUS_TEXT, Plant, attached
 from vehsim.scenario import Scenario
-from vehsim.sensors import SensorSuite, sensor_channel_units
+from vehsim.sensors import SensorSuite
 
 
 @dataclass
@@ -128,4 +128,4 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
     channels |= sensor_log.columns(k_done)
     channels |= ecu.columns(k_done)
     return RunResult(scenario, channels, status, failure, wall, ecu_timing=ecu.timing(),
-                     units=sensor_channel_units(scenario.sensors) | ecu.units)
+                     units=sensors.units | ecu.units)

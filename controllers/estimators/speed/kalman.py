@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
+from controllers.common.wheel import wheel_ground_speed
 from controllers.estimators.speed.measurements import (WheelModel, body_acceleration, cg_speeds,
                                                        expected_slip)
 from vehsim.ecu_api import GRAVITY, PluginContext, RateOptions, Signal, param
@@ -152,9 +153,9 @@ class KalmanSpeed:
         radius learns only while every wheel rolls almost freely (else it is a consider
         parameter: its variance joins the wheels' noise, it is not updated)."""
         o, kf, m = self.options, self._kf, self._model
-        xy, r, steer = m.planar.wheel_xy, sensors.yaw_rate, sensors.steer
-        ground_per_v = np.cos(steer)
-        offset = -r * xy[:, 1] * np.cos(steer) + r * xy[:, 0] * np.sin(steer)
+        steer = sensors.steer
+        ground_per_v = np.cos(steer)     # the wheel ground speed is ground_per_v v + offset
+        offset = wheel_ground_speed(0.0, 0.0, sensors.yaw_rate, steer, m.planar.wheel_xy)
         z = sensors.wheel_speed
         # the kinematics leave out the sideslip and the slip angles: uncertain in proportion to ay
         relative = o.slip_sigma + o.slip_model_error * np.abs(kappa) + o.cornering_error * abs(sensors.ay) / GRAVITY

@@ -12,7 +12,7 @@ import numpy as np
 
 from controllers.common.planar import PlanarParams, longitudinal_acceleration, wheel_loads
 from controllers.common.wheel import cg_speed_from_wheels
-from vehsim.ecu_api import Calibration, SensorFrame
+from vehsim.ecu_api import GRAVITY, Calibration, SensorFrame
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,5 +63,5 @@ def expected_slip(frame: SensorFrame, model: WheelModel, ax: float) -> np.ndarra
     p = model.planar
     brake = model.brake_gain * np.maximum(frame.brake_pressure, 0.0) * np.sign(frame.wheel_speed)
     fx = (frame.motor_torque - brake - p.wheel_inertia * frame.wheel_accel) / p.radius
-    fz = np.maximum(wheel_loads(ax, frame.ay, p), 0.05 * p.m * 9.81 / 4)
+    fz = np.maximum(wheel_loads(ax, frame.ay, p), 0.05 * p.m * GRAVITY / 4)   # a wheel lifting off
     return fx / (model.stiffness_per_load * fz)
