@@ -11,11 +11,15 @@ from pathlib import Path
 
 from vehsim import metrics as mx
 from vehsim.derived import derived_channels, phase_band
+from vehsim.interrupt import RunInterrupted, guarded
 from vehsim.manoeuvres.evaluate import manoeuvre_metrics
 from vehsim.metrics import run_metrics
 from vehsim.model import corner_geometry
-from vehsim.output import package_versions, write_metrics, write_parquet, write_recording
+from vehsim.output import (package_versions, recording_rate, write_metrics, write_parquet,
+                           write_recording)
+from vehsim.recording import ColumnStore
 from vehsim.rerun_log import car_geometry
+from vehsim.run_dir import RunDir, open_run_dir
 from vehsim.scenario import Scenario
 from vehsim.sim import RunResult, simulate
 
@@ -32,18 +36,41 @@ def ecu_metrics(timing: dict[str, dict]) -> dict[str, dict]:
 
 
 def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = False,
-        stability_band: mx.PhasePlaneBand | mx.PhasePlaneTable | None = None) -> RunResult:
+        stability_band: mx.PhasePlaneBand | mx.PhasePlaneTable | None = None,
+        record: str = "auto") -> RunResult:
     """Simulate ``scenario``; with ``out``, write timeseries.parquet, metrics.json and run.rrd there.
 
     The derived channels (``yaw_rate_ref``, ``beta_rate``; :mod:`vehsim.derived`) are added to
     the recorded ones. ``stability_band``: the seed 000 eq 32 beta-betadot region (a fixed band or
     a table over vx, delta_f, mu; default: the scenario's ``[stability_band]``); with it the metrics get the phase-plane excursion and run.rrd
-    draws the band's boundary in the phase plane.
+    draws the band's boundary in the phase plane. ``record``: keep the channels in memory or
+    stream them to disk (``"auto"``: disk for a long run; :mod:`vehsim.recording`).
 
     A failed run (divergence, plug-in error) still returns and writes everything it recorded;
     ``result.status`` is then ``"failed"`` and ``result.failure`` holds the time and cause.
+    ``out`` is checked and locked before the simulation (:mod:`vehsim.run_dir`: a path that
+    cannot take the outputs is a ConfigError at once). SIGINT / SIGTERM end the run as failed;
+    its outputs are written, then :class:`vehsim.interrupt.RunInterrupted` is raised.
     """
-    result = simulate(scenario, progress=progress)
+    run_dir = open_run_dir(out) if out is not None else None
+    try:
+        with guarded() as interrupt:
+            result = simulate(scenario, progress=progress, record=record,
+                              store_dir=None if run_dir is None else run_dir.path)
+            band, hit_cones = _evaluate(scenario, result, stability_band)
+            if run_dir is not None:
+                write_outputs(result, run_dir, band, hit_cones)
+    finally:
+        if run_dir is not None:
+            run_dir.close()
+    if interrupt.signum:
+        raise RunInterrupted(interrupt.signum, result)
+    return result
+
+
+def _evaluate(scenario: Scenario, result: RunResult, stability_band):
+    """Add the derived channels and the metrics to ``result``; returns the phase-plane band
+    per sample (or None) and the cones hit, for the recording."""
     result.channels |= derived_channels(scenario, result.channels)
     stability_band = stability_band if stability_band is not None else scenario.stability_band()
     band = None if stability_band is None else phase_band(stability_band, scenario, result.channels)
@@ -76,37 +103,49 @@ def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = F
         result.metrics["track"] = track_info          # cone hits with times, pass/fail
     if f.manoeuvre.kind != "none":
         result.metrics["manoeuvre"] = man_info
-    if out is not None:
-        write_outputs(result, Path(out), band, hit_cones)
-    return result
+    return band, hit_cones
 
 
-def write_outputs(result: RunResult, out: Path, band=None, hit_cones=()) -> None:
+def write_outputs(result: RunResult, out: Path | RunDir, band=None, hit_cones=()) -> None:
     """Write ``result`` into the run directory ``out`` (as the scenario's ``[output]`` says):
     timeseries.parquet, ecu_timing.parquet, run.rrd (``band``: the phase-plane band per
     sample, ``hit_cones``: indices of the cones hit, drawn red), metrics.json; their paths go
-    to ``result.paths``."""
+    to ``result.paths``. All under temporary names first, then renamed together
+    (:mod:`vehsim.run_dir`); metrics.json lists them."""
+    if not isinstance(out, RunDir):
+        with open_run_dir(out) as run_dir:
+            return write_outputs(result, run_dir, band, hit_cones)
     scenario = result.scenario
     f = scenario.file
-    out.mkdir(parents=True, exist_ok=True)
+    keys = {}
     if f.output.parquet:
         # Wall-clock compute times go to a file of their own: timeseries.parquet stays
         # identical between runs of the same scenario and seed.
-        timing = {k: v for k, v in result.channels.items() if k.startswith("ecu.")}
-        series = {k: v for k, v in result.channels.items() if k not in timing}
+        timing = [k for k in result.channels if k.startswith("ecu.")]
+        series = [k for k in result.channels if not k.startswith("ecu.")]
         meta = {"scenario": scenario.name, "status": result.status}
-        result.paths["parquet"] = write_parquet(out / "timeseries.parquet", series, meta)
+        write_parquet(out.staging("timeseries.parquet"), result.channels, meta, series)
+        keys["timeseries.parquet"] = "parquet"
         if timing:
-            result.paths["timing"] = write_parquet(out / "ecu_timing.parquet",
-                                                   {"t": result.channels["t"]} | timing, meta)
+            write_parquet(out.staging("ecu_timing.parquet"), result.channels, meta, ["t", *timing])
+            keys["ecu_timing.parquet"] = "timing"
     if f.output.rrd and result.channels["t"].size:    # a run that never started has nothing to show
         geo = corner_geometry(scenario.vehicle, scenario.tyre)
         track = scenario.track()
         lay = scenario.track_layout()
-        result.paths["rrd"] = write_recording(
-            out / "run.rrd", result.channels, car_geometry(geo, scenario.vehicle), scenario.road,
+        write_recording(
+            out.staging("run.rrd"), result.channels, car_geometry(geo, scenario.vehicle), scenario.road,
             f.output.rrd_rate_hz, scenario.name,
             extra_paths={} if track.path is None else {"reference_path": track.path},
             cones=track.cones, cone_radius=0.1 if lay is None else lay.cone_radius,
             cones_hit=hit_cones, phase_band=band, units=result.units)
-    result.paths["metrics"] = write_metrics(out / "metrics.json", result.metrics)
+        keys["run.rrd"] = "rrd"
+        result.metrics["rrd_rate_hz"] = {"value": recording_rate(result.channels["t"], f.output.rrd_rate_hz),
+                                         "unit": "Hz"}
+    result.metrics["outputs"] = sorted(keys) + ["metrics.json"]
+    write_metrics(out.staging("metrics.json"), result.metrics)
+    keys["metrics.json"] = "metrics"
+    for name, path in out.commit().items():
+        result.paths[keys[name]] = path
+    if isinstance(result.channels, ColumnStore) and "parquet" in result.paths:
+        result.channels.move_to_parquet(result.paths["parquet"])    # the column files can go

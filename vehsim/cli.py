@@ -14,7 +14,8 @@
                     [--max-runs N] [--set ...] [--quiet]
 
 Bad input exits with code 2 and a message naming the file and the field; a failed run
-(divergence) exits with 1 after writing everything it recorded. ``fmvss126`` exits with 1
+(divergence) exits with 1 after writing everything it recorded; SIGINT / SIGTERM end a run
+as failed, write it, and exit with 130 / 143. ``fmvss126`` exits with 1
 when a series fails (a run that rolls over or diverges is a failed run; the summary is
 written all the same) and 0 when all runs passed, also for a series shortened by
 ``--max-runs``, which the summary reports as incomplete.
@@ -30,6 +31,7 @@ import tomllib
 from pathlib import Path
 
 from vehsim.errors import ConfigError
+from vehsim.interrupt import RunInterrupted
 from vehsim.paths import SCENARIOS_DIR, resolve_scenario
 
 
@@ -357,6 +359,15 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"vehsim: error: {exc}", file=sys.stderr)
         return 2
+    except RunInterrupted as exc:     # outputs written; a second signal would not get here
+        res = exc.result
+        where = f" at t = {res.failure['time']:.3f} s" if res is not None and res.failure else ""
+        paths = f"; outputs in {res.paths['metrics'].parent}" if res is not None and res.paths else ""
+        print(f"vehsim: {exc}{where}{paths}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:         # before a run started (loading, compiling): nothing to keep
+        print("vehsim: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

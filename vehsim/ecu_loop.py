@@ -21,48 +21,13 @@ import numpy as np
 
 from vehsim.ecu_api import (SENSOR_GROUPS, ActuatorCommand, ChassisDemand, DriverDemand, Inputs,
                             PluginContext, SensorFrame, Signal)
+from vehsim.signal_log import SignalLog
 
 COMPUTE_CHANNEL = "compute_us"
 
 
 class PluginError(RuntimeError):
     """A plug-in raised, or returned something other than it declared."""
-
-
-class SignalLog:
-    """A plug-in's recorded rows: written when it updates, held between updates.
-
-    Preallocated for ``capacity`` updates (the run's length over the plug-in's period), so
-    recording costs one row copy per update.
-    """
-
-    def __init__(self, prefix: str, names: tuple[str, ...], capacity: int):
-        self.prefix, self.names = prefix, names
-        self._rows = np.full((max(capacity, 1), len(names)), math.nan)
-        self._steps = np.zeros(max(capacity, 1), dtype=np.int64)
-        self.count = 0
-
-    @property
-    def row(self) -> np.ndarray:
-        """The row of the next update, to be filled in place before :meth:`commit`."""
-        return self._rows[self.count]
-
-    def commit(self, step: int) -> None:
-        self._steps[self.count] = step
-        self.count += 1
-
-    def add(self, step: int, values: np.ndarray) -> None:
-        self._rows[self.count] = values
-        self.commit(step)
-
-    def columns(self, n: int) -> dict[str, np.ndarray]:
-        """Each channel for steps 0..n-1 (zero-order hold; NaN before the first update)."""
-        if not self.names or n == 0 or self.count == 0:
-            return {}
-        pos = np.searchsorted(self._steps[:self.count], np.arange(n), side="right") - 1
-        rows = self._rows[np.maximum(pos, 0)]
-        rows[pos < 0] = math.nan
-        return {f"{self.prefix}.{name}": rows[:, j].copy() for j, name in enumerate(self.names)}
 
 
 def _layout(signals: tuple[Signal, ...]) -> tuple[tuple[str, ...], list[tuple[str, int, bool]]]:
@@ -145,7 +110,7 @@ class EcuStack:
         self.dt = dt
         self.driver = scenario.driver()
         self.driver_every = _every(self.driver.rate_hz, dt)
-        self.driver_log = SignalLog("driver", DriverDemand.CHANNELS, n_steps // self.driver_every + 1)
+        self.driver_log = SignalLog("driver", DriverDemand.CHANNELS, n_steps // self.driver_every + 2)
         self._driver_fresh = np.zeros(len(SENSOR_GROUPS), bool)
         self._driver_label = f"driver '{scenario.file.driver.name}'"
         seed = scenario.file.seed
@@ -179,7 +144,7 @@ class EcuStack:
                 self.layers.append(unit)
                 self._outputs.append(None)
         self.cmd_log = SignalLog("cmd", ActuatorCommand.CHANNELS,
-                                 n_steps // self.layers[-1].every + 1 if self.layers else 1)
+                                 n_steps // self.layers[-1].every + 2 if self.layers else 1)
         everies = [self.driver_every] + [u.every for u, _ in self.estimators] + [u.every for u in self.layers]
         self.tick_every = math.gcd(*everies)
         for unit in [u for u, _ in self.estimators] + self.layers:
@@ -187,6 +152,7 @@ class EcuStack:
         self._driver_accumulates = self.driver_every != self.tick_every
         self.demand = DriverDemand()
         self.command = ActuatorCommand()
+        self._compute: dict[str, tuple[int, float, float]] = {}   # dropped rows: count, sum, max [us]
 
     def reset(self) -> None:
         """Reset every plug-in with its context (a PluginError names the one that raised)."""
@@ -210,7 +176,7 @@ class EcuStack:
         names, slots = _layout(signals)
         self.units |= {f"{prefix}.{c}": sig.unit for sig in signals for c in sig.channel_names()}
         self.units[f"ecu.{stage.id}.{COMPUTE_CHANNEL}"] = "us"
-        capacity = n_steps // every + 1
+        capacity = n_steps // every + 2      # a chunk's updates and the one held over
         inputs = Inputs(self.bus, {name: where[ref] for name, ref in stage.bindings.items()})
         return _Unit(stage.id, plugin, every, SignalLog(prefix, names, capacity), slots,
                      SignalLog(f"ecu.{stage.id}", (COMPUTE_CHANNEL,), capacity), inputs,
@@ -298,21 +264,36 @@ class EcuStack:
         unit.log.commit(k)
         return output
 
-    def columns(self, n: int) -> dict[str, np.ndarray]:
-        out = self.driver_log.columns(n)
-        for unit in [u for u, _ in self.estimators] + self.layers:
-            out |= unit.log.columns(n)
-        out |= self.cmd_log.columns(n)
-        for unit in [u for u, _ in self.estimators] + self.layers:
-            out |= unit.timing.columns(n)
+    def _logs(self) -> list[SignalLog]:
+        units = [u for u, _ in self.estimators] + self.layers
+        return [self.driver_log, *(u.log for u in units), self.cmd_log, *(u.timing for u in units)]
+
+    def columns(self, start: int, stop: int) -> dict[str, np.ndarray]:
+        """Every recorded channel for steps start..stop-1."""
+        out = {}
+        for log in self._logs():
+            out |= log.columns(start, stop)
         return out
+
+    def drop_before(self, step: int) -> None:
+        """Forget the rows steps from ``step`` on do not need (a long run's written chunk);
+        the compute-time statistics keep counting them."""
+        for log in self._logs():
+            dropped = log.drop_before(step)
+            if log.prefix.startswith("ecu.") and dropped.size:
+                n, total, peak = self._compute.get(log.prefix, (0, 0.0, -math.inf))
+                self._compute[log.prefix] = (n + dropped.shape[0], total + float(dropped.sum()),
+                                             max(peak, float(dropped.max())))
 
     def timing(self) -> dict[str, dict]:
         """Per ECU plug-in: rate, updates, mean and max compute time per update [us]."""
         out = {}
         for unit in [u for u, _ in self.estimators] + self.layers:
-            us = unit.timing._rows[:unit.timing.count, 0]
-            out[unit.id] = {"rate_hz": 1.0 / (unit.every * self.dt), "updates": int(us.size),
-                            "compute_us_mean": float(us.mean()) if us.size else math.nan,
-                            "compute_us_max": float(us.max()) if us.size else math.nan}
+            us = unit.timing.rows[:, 0]
+            n, total, peak = self._compute.get(unit.timing.prefix, (0, 0.0, -math.inf))
+            n, total = n + us.size, total + float(us.sum())
+            peak = max(peak, float(us.max())) if us.size else peak
+            out[unit.id] = {"rate_hz": 1.0 / (unit.every * self.dt), "updates": n,
+                            "compute_us_mean": total / n if n else math.nan,
+                            "compute_us_max": peak if n else math.nan}
         return out

@@ -25,13 +25,34 @@ def package_versions() -> dict[str, str]:
     return out
 
 
-def write_parquet(path: Path, channels: dict[str, np.ndarray], metadata: dict[str, str]) -> Path:
+ROWS_PER_GROUP = 1 << 20    # Parquet row group [rows] of a record in memory
+DISK_ROWS_PER_GROUP = 1 << 16   # ... of a record on disk (a long run: bounded memory while writing)
+
+
+def write_parquet(path: Path, channels, metadata: dict[str, str], names=None) -> Path:
+    """Write ``names`` (default: all) of ``channels`` (name -> 1-D array, or a
+    :class:`vehsim.recording.ColumnStore`) to ``path``; a long record row group by row
+    group, so only one group is in memory."""
     import pyarrow as pa    # heavy (0.3 s): loaded only when Parquet is written
     import pyarrow.parquet as pq
 
-    table = pa.table(channels)
-    table = table.replace_schema_metadata({k.encode(): v.encode() for k, v in metadata.items()})
-    pq.write_table(table, path, compression="zstd")
+    names = list(channels) if names is None else list(names)
+    meta = {k.encode(): v.encode() for k, v in metadata.items()}
+    n = len(channels[names[0]]) if names else 0
+    group = ROWS_PER_GROUP if isinstance(channels, dict) else DISK_ROWS_PER_GROUP
+    if n <= group:
+        table = pa.table({k: channels[k] for k in names}).replace_schema_metadata(meta)
+        pq.write_table(table, path, compression="zstd")
+        return path
+    writer = None
+    for lo in range(0, n, group):
+        hi = min(lo + group, n)
+        # a fresh slice per column: a disk-backed column is mapped only while it is copied
+        table = pa.table({k: np.array(channels[k][lo:hi]) for k in names}).replace_schema_metadata(meta)
+        if writer is None:
+            writer = pq.ParquetWriter(path, table.schema, compression="zstd")
+        writer.write_table(table)
+    writer.close()
     return path
 
 
@@ -73,7 +94,18 @@ def decimation_step(t: np.ndarray, rate_hz: float) -> int:
 def decimate(channels: dict[str, np.ndarray], rate_hz: float) -> dict[str, np.ndarray]:
     """Every channel at about ``rate_hz`` (plain subsampling of the recorded samples)."""
     step = decimation_step(channels["t"], rate_hz)
-    return {k: v[::step] for k, v in channels.items()}
+    return {k: np.array(channels[k][::step]) for k in channels}    # copies: no view keeps a long record mapped
+
+
+MAX_RECORDING_SAMPLES = 60_000   # per channel in run.rrd; a longer run gets a lower rate
+
+
+def recording_rate(t: np.ndarray, rate_hz: float) -> float:
+    """The sample rate [Hz] of run.rrd: ``rate_hz``, lowered for a run so long that it would
+    have more than ``MAX_RECORDING_SAMPLES`` (the viewer's memory and the writer's grow with
+    the samples; timeseries.parquet keeps every step)."""
+    duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    return min(rate_hz, MAX_RECORDING_SAMPLES / duration) if duration > 0 else rate_hz
 
 
 def write_recording(path: Path, channels: dict[str, np.ndarray], car: CarGeometry, road,
@@ -83,6 +115,7 @@ def write_recording(path: Path, channels: dict[str, np.ndarray], car: CarGeometr
     """run.rrd, decimated to ``rate_hz``; optional reference paths (name -> (N, 2)), cones
     ((M, 2) centres, the touched ones in red) and the phase-plane band (A, B1, B2) per sample."""
     t = channels["t"]
+    rate_hz = recording_rate(t, rate_hz)
     step = decimation_step(t, rate_hz)
     sub = decimate(channels, rate_hz)
     if phase_band is not None:

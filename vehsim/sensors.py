@@ -101,12 +101,15 @@ def sensor_channel_names(spec: SensorSuiteSpec) -> list[str]:
 # Groups in the order of the channel vector; each samples its truth columns on its own grid.
 _GROUPS = SENSOR_GROUPS
 _NOISE_BLOCK = 1 << 14  # standard normals drawn per refill of the noise buffer
+_ABSENT = 1 << 62       # the sample period [steps] of a group the suite does not have
 
 
 @numba.njit(cache=True)
-def _sample(k, rec, steering_wheel_angle, dt, col, pos, grp, bias, noise, quantum, g_every, g_lag,
-            g_state, wheel_pos, accel_pos, swa_pos, gnss_pos, values, normals, n_used, fresh, stamp):
-    """Sample every group whose sample instant has passed at step ``k`` into ``values``.
+def _sample(k, rec, base, steering_wheel_angle, dt, col, pos, grp, bias, noise, quantum, g_every,
+            g_lag, g_state, wheel_pos, accel_pos, swa_pos, gnss_pos, values, normals, n_used, fresh,
+            stamp):
+    """Sample every group whose sample instant has passed at step ``k`` into ``values``
+    (``rec[j]`` holds the truth of step base + j).
 
     g_state[g] = [next sample step, last sample instant, previous sample instant]; ``fresh[g]``
     is set when group g samples in this call, ``stamp[g]`` to the time [s] of the truth row it
@@ -129,7 +132,7 @@ def _sample(k, rec, steering_wheel_angle, dt, col, pos, grp, bias, noise, quantu
         for c in range(col.shape[0]):
             if grp[c] != g:
                 continue
-            v = rec[r, col[c]] + bias[c]
+            v = rec[r - base, col[c]] + bias[c]
             if noise[c] > 0.0:
                 v += noise[c] * normals[n_used]
                 n_used += 1
@@ -189,7 +192,7 @@ class SensorSuite:
         col, pos, grp, bias, noise, quantum, every, lag = [], [], [], [], [], [], [], []
         for gi, name in enumerate(_GROUPS):
             if name not in layout:
-                every.append(1 << 62)
+                every.append(_ABSENT)
                 lag.append(0)
                 continue
             gspec, comps = layout[name]
@@ -214,7 +217,7 @@ class SensorSuite:
         self._every, self._lag = np.array(every, dtype=np.int64), np.array(lag, dtype=np.int64)
         self._state = np.zeros((len(_GROUPS), 3), dtype=np.int64)
         self._state[:, 1:] = -1  # no sample yet
-        self._state[self._every == 1 << 62, 0] = 1 << 62  # absent groups are never due
+        self._state[self._every == _ABSENT, 0] = _ABSENT  # absent groups are never due
         self._slots = (at["wheel_speed_fl"], at["wheel_accel_fl"], at["steering_wheel_angle"],
                        at.get("gnss_x", 0))
         # One buffer for the channel values and the groups' sample times: a frame takes one copy.
@@ -228,14 +231,22 @@ class SensorSuite:
         self._fix: GnssFix | None = None
         self._gnss = self._slots[3] if g.enabled else None
 
-    def sample(self, k: int, rec: np.ndarray, steering_wheel_angle: float) -> SensorFrame:
-        """The frame at step ``k`` (time k dt); ``rec`` holds the truth rows up to k."""
+    @property
+    def lookback(self) -> int:
+        """How many truth rows before the current step a sample may read (sample instants
+        and lags) [steps]: a run recorded in chunks keeps them."""
+        present = self._every != _ABSENT
+        return int(np.max(self._lag[present] + self._every[present])) if present.any() else 1
+
+    def sample(self, k: int, rec: np.ndarray, steering_wheel_angle: float, base: int = 0) -> SensorFrame:
+        """The frame at step ``k`` (time k dt); ``rec`` holds the truth rows up to k, row j
+        that of step base + j."""
         if self._n_used + self._col.size > self._normals.size:
             self._normals = self.rng.standard_normal(_NOISE_BLOCK)
             self._n_used = 0
         wheel, accel, swa, gnss = self._slots
         self._n_used, gnss_sampled = _sample(
-            k, rec, steering_wheel_angle, self.dt, self._col, self._pos, self._grp, self._bias,
+            k, rec, base, steering_wheel_angle, self.dt, self._col, self._pos, self._grp, self._bias,
             self._noise, self._quantum, self._every, self._lag, self._state, wheel, accel, swa, gnss,
             self._values, self._normals, self._n_used, self._fresh, self._stamp)
         buf = self._buffer.copy()

@@ -8,8 +8,9 @@ the next step (brake and steering, which are MuJoCo
 constraints, one step later), so the ECU has one physics step of computation delay, as a
 real one has at least one sample.
 
-A run that diverges (NaN, runaway speed, rollover, CG on the ground) or whose plug-in raises
-stops there, is marked failed with the time and cause, and keeps everything recorded so far.
+A run that diverges (NaN, runaway speed, rollover, CG on the ground), whose plug-in raises,
+or that gets SIGINT / SIGTERM (:mod:`vehsim.interrupt`) stops there, is marked failed with
+the time and cause, and keeps everything recorded so far.
 """
 
 from __future__ import annotations
@@ -22,10 +23,16 @@ import mujoco
 import numpy as np
 
 from vehsim import channels as ch
-from vehsim.ecu_loop import EcuStack, PluginError, SignalLog
+from vehsim.ecu_loop import EcuStack, PluginError
+from vehsim.interrupt import guarded
 from vehsim.plant import BAD_QACC, OK, STATUS_TEXT, Plant, attached
+from vehsim.recording import ColumnStore, chunk_steps
 from vehsim.scenario import Scenario
 from vehsim.sensors import SensorSuite
+from vehsim.signal_log import SignalLog
+
+
+ECU_COLUMNS_ALLOWANCE = 64   # channels the ECU stack may add, for the record's size estimate
 
 
 @dataclass
@@ -58,8 +65,14 @@ class RunResult:
         return self.to_arrow().to_pandas()
 
 
-def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
-    """Run ``scenario`` in memory (no files); see :func:`vehsim.run` for outputs."""
+def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto",
+             store_dir: Path | None = None) -> RunResult:
+    """Run ``scenario``; see :func:`vehsim.run` for outputs.
+
+    ``record``: where the channels go (:mod:`vehsim.recording`): ``"memory"``, ``"disk"``
+    (streamed in chunks, flat memory) or ``"auto"`` (disk when the record would be large);
+    ``store_dir``: the directory a streamed record's column store is made in.
+    """
     f = scenario.file
     dt = f.plant.dt
     n = int(round(f.duration / dt))
@@ -69,7 +82,12 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
                   tyre_model=scenario.tyre_model)
     plant.reset(f.initial.state())
     sensors = SensorSuite(scenario.sensors, dt, f.seed)
-    ecu = EcuStack(scenario, dt, n)
+    # a chunk of rows, plus the rows before it the sensors may still read (lags)
+    keep = min(sensors.lookback, n)
+    chunk = chunk_steps(n, ch.N_TRUTH + len(sensors.names) + ECU_COLUMNS_ALLOWANCE, dt, record)
+    rec_rows = n if chunk == n else chunk + keep
+    store = None if chunk == n else ColumnStore.temporary(n, store_dir)
+    ecu = EcuStack(scenario, dt, rec_rows)
     status, failure = "ok", None
     try:
         ecu.reset()
@@ -80,8 +98,9 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
     SensorSuite(scenario.sensors, dt, f.seed).sample(0, np.zeros((1, ch.N_TRUTH)), 0.0)
 
     # Filled (not np.zeros) so the pages are mapped now, not by page faults inside the loop.
-    rec = np.full((n, ch.N_TRUTH), np.nan)
-    sensor_log = SignalLog("sensor", tuple(sensors.names), n // tick + 1)
+    rec = np.full((rec_rows, ch.N_TRUTH), np.nan)
+    sensor_log = SignalLog("sensor", tuple(sensors.names), rec_rows // tick + 2)
+    base = written = 0  # step in rec[0]; first step not yet handed to the store
     bar = None
     if progress:
         from tqdm import tqdm   # only with a progress bar
@@ -89,11 +108,17 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
     # MuJoCo resets the state on a bad acceleration; this live struct counts those events.
     bad_qacc = plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
     t0 = time.perf_counter()
-    with attached(plant):
+    with guarded() as interrupt, attached(plant):
         k = 0  # steps done
         while k < n and status == "ok":
-            # MuJoCo runs the steps up to the next ECU tick in its own loop.
-            steps = 1 if k == 0 else min(tick, n - k)
+            if k - base == rec_rows:    # the chunk is full: hand it over, carry the rows sensors read
+                store.append(_chunk(rec, base, written, k, sensor_log, ecu))
+                written = k
+                rec[:keep] = rec[rec_rows - keep:]
+                base = k - keep
+                plant.record_from(base)
+            # MuJoCo runs the steps up to the next ECU tick (step k = m tick + 1) in its own loop.
+            steps = min(1 if k == 0 else tick - (k - 1) % tick, n - k, base + rec_rows - k)
             code = plant.advance(rec, steps)
             k += steps
             if code == OK and bad_qacc.number:
@@ -105,7 +130,7 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
             if last % tick:
                 continue
             try:
-                frame = sensors.sample(last, rec, ecu.demand.steering_wheel_angle)
+                frame = sensors.sample(last, rec, ecu.demand.steering_wheel_angle, base)
                 sensor_log.add(last, sensors.values(frame))
                 command = ecu.tick(last, frame)
             except PluginError as exc:  # a plug-in failed: stop, keep what was recorded
@@ -116,6 +141,9 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
                                   command.steer_rear, command.steer_rear])
                 plant.command(np.asarray(command.torque, float),
                               np.asarray(command.brake_pressure, float), steer)
+            if interrupt.signum:    # SIGINT / SIGTERM: stop here, keep the run (vehsim.interrupt)
+                status, failure = "failed", {"time": last * dt, "cause": interrupt.cause}
+                break
             if bar is not None and last % 1000 < tick:
                 bar.n = round(last * dt, 3)
                 bar.refresh()
@@ -123,9 +151,24 @@ def simulate(scenario: Scenario, progress: bool = False) -> RunResult:
     if bar is not None:
         bar.close()
 
-    k_done = plant.rows_recorded
-    channels = {name: rec[:k_done, j].copy() for j, name in enumerate(ch.TRUTH_NAMES)}
-    channels |= sensor_log.columns(k_done)
-    channels |= ecu.columns(k_done)
+    last_chunk = _chunk(rec, base, written, plant.rows_recorded, sensor_log, ecu)
+    if store is None:
+        channels = last_chunk
+    else:
+        store.append(last_chunk)
+        channels = store
     return RunResult(scenario, channels, status, failure, wall, ecu_timing=ecu.timing(),
                      units=sensors.units | ecu.units)
+
+
+def _chunk(rec: np.ndarray, base: int, start: int, stop: int, sensor_log: SignalLog,
+           ecu: EcuStack) -> dict[str, np.ndarray]:
+    """The channels of steps start..stop-1 (``rec[j]``: step base + j); the logs then forget
+    the rows those steps needed."""
+    rows = rec[start - base:stop - base]
+    out = {name: rows[:, j].copy() for j, name in enumerate(ch.TRUTH_NAMES)}
+    out |= sensor_log.columns(start, stop)
+    out |= ecu.columns(start, stop)
+    sensor_log.drop_before(stop)
+    ecu.drop_before(stop)
+    return out

@@ -33,7 +33,7 @@ from .layout import (A_BRAKE_GAIN, A_DRIVEN, A_ETA, A_PRESSURE, A_PRESSURE_CMD, 
                      F_TYRE_MODEL, F_USE_MODE, F_VXLOW, I_CG_ACC, I_CHASSIS, I_IMU_ACC, I_IMU_GYRO,
                      I_KNUCKLE, I_SPIN_DOF, I_STEER_EQ, I_STEER_QPOS, I_SUSP_QPOS, I_WHEEL, N_ROW,
                      N_TRUTH, NOT_FINITE, OK, R_CLEARANCE, R_GRAVITY_X, R_GRAVITY_Y, R_SPIN_ACC,
-                     R_SPIN_PREV, ROLLOVER, RUNAWAY, S_K_FINAL, S_K_ROW, S_STATUS, TM_DAHL, TM_LUGRE,
+                     R_SPIN_PREV, ROLLOVER, RUNAWAY, S_K_FINAL, S_K_ROW, S_REC_BASE, S_STATUS, TM_DAHL, TM_LUGRE,
                      TM_MF, TM_MF_TRANSIENT)
 
 _X, _Y, _Z = ch.TRUTH_INDEX["x"], ch.TRUTH_INDEX["y"], ch.TRUTH_INDEX["z"]
@@ -319,8 +319,9 @@ def tyre_kernel(xpos, xmat, cvel, subtree_com, qpos, qvel, xfrc, qfrc_passive, d
 
 
 @numba.njit(cache=True)
-def finalize_row(sensordata, qvel, idx, act, row, rec, k, dt):
-    """Complete the truth row of step ``k`` and store it as ``rec[k]``; returns a status code.
+def finalize_row(sensordata, qvel, idx, act, row, rec, k, base, dt):
+    """Complete the truth row of step ``k`` and store it as ``rec[k - base]`` (``base``: the
+    step in row 0 of the record chunk); returns a status code.
 
     Called once per step, before the actuators advance: the accelerometer and gyro values in
     ``sensordata`` and the actuator outputs are still those of step k.
@@ -338,7 +339,7 @@ def finalize_row(sensordata, qvel, idx, act, row, rec, k, dt):
         row[_W_TC + i] = act[A_TORQUE_CMD, i]
         row[_W_PB + i] = act[A_PRESSURE, i]
         row[_W_TB + i] = act[A_PRESSURE, i] * act[A_BRAKE_GAIN, i]
-    rec[k, :] = row[:N_TRUTH]
+    rec[k - base, :] = row[:N_TRUTH]
 
     for j in range(qvel.shape[0]):
         if not math.isfinite(qvel[j]):
@@ -407,7 +408,7 @@ def step_kernel(t, xpos, xmat, cvel, subtree_com, qpos, qvel, xfrc, qfrc_passive
     new_step = k > k_row
     if new_step and k_row >= 0:
         if st[S_K_FINAL] < k_row:
-            status = finalize_row(sensordata, qvel, idx, act, row, rec, k_row, dt)
+            status = finalize_row(sensordata, qvel, idx, act, row, rec, k_row, int(st[S_REC_BASE]), dt)
             st[S_K_FINAL] = k_row
             if status != OK:
                 st[S_STATUS] = status

@@ -54,7 +54,8 @@ N_ROW = N_TRUTH + 11
 # Scratch layout: [row (N_ROW) | MF outputs (N_OUT) | dynamic-tyre outputs (N_DYN_OUT) |
 #                  state (N_STATE)]
 S_K_ROW, S_K_FINAL, S_STATUS = 0, 1, 2  # step of the row in progress, last stored row, status
-N_STATE = 3
+S_REC_BASE = 3      # step stored in row 0 of the record (a long run records in chunks)
+N_STATE = 4
 
 # ---- rows of the actuator state array (rows x 4 wheels) -------------------------------------
 A_TORQUE = 0        # motor torque state at the wheel [N m] (before the fault factor)

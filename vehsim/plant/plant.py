@@ -25,7 +25,7 @@ from .layout import (A_BRAKE_GAIN, A_DRIVEN, A_ETA, A_PRESSURE_CMD, A_STEER_CMD,
                      F_SPRUNG_COM, F_TYRE_MODEL, F_USE_MODE, F_VXLOW, I_CG_ACC, I_CHASSIS, I_CLOCK,
                      I_IMU_ACC, I_IMU_GYRO, I_KNUCKLE, I_SPIN_DOF, I_STEER_EQ, I_STEER_QPOS,
                      I_SUSP_QPOS, I_WHEEL, N_ACT, N_FPAR, N_IDX, N_ROW, N_STATE, N_TRUTH, OK,
-                     R_SPIN_PREV, S_K_FINAL, S_K_ROW, S_STATUS, SPIN_FILTER_TAU)
+                     R_SPIN_PREV, S_K_FINAL, S_K_ROW, S_REC_BASE, S_STATUS, SPIN_FILTER_TAU)
 from .routing import attached, publish
 
 _REC = STEP_ARRAY_NAMES.index("rec")
@@ -159,6 +159,7 @@ class Plant:
         self.tstate[:] = 0.0
         self.row[R_SPIN_PREV:R_SPIN_PREV + 4] = math.nan
         self._state[S_K_ROW] = self._state[S_K_FINAL] = -1.0
+        self._state[S_REC_BASE] = 0.0
         with attached(self):
             mujoco.mj_forward(m, d)
 
@@ -171,7 +172,8 @@ class Plant:
     def advance(self, rec: np.ndarray, steps: int) -> int:
         """Run ``steps`` physics steps (MuJoCo's own loop) and store each step's truth row.
 
-        Row k of ``rec`` gets the truth of time k dt. Call inside ``with attached(plant):``.
+        Row k - base of ``rec`` gets the truth of time k dt (base: :meth:`record_from`, 0
+        unless a long run records in chunks). Call inside ``with attached(plant):``.
         Returns a status code (OK = 0); after a divergence nothing more is recorded.
         """
         if self.record is not rec:
@@ -190,9 +192,14 @@ class Plant:
         k = int(st[S_K_ROW])
         if st[S_STATUS] == OK and st[S_K_FINAL] < k:
             st[S_STATUS] = finalize_row(self.data.sensordata, self.data.qvel, self.idx, self.act,
-                                        self.row, self.record, k, self.dt)
+                                        self.row, self.record, k, int(st[S_REC_BASE]), self.dt)
             st[S_K_FINAL] = k
         return int(st[S_STATUS])
+
+    def record_from(self, step: int) -> None:
+        """Store the truth of ``step`` in row 0 of the record from now on (the next chunk of
+        a run recorded in chunks; the rows before ``step`` must be stored already)."""
+        self._state[S_REC_BASE] = float(step)
 
     @property
     def rows_recorded(self) -> int:
