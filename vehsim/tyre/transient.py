@@ -30,9 +30,25 @@ slip gets a damping part proportional to the deflection rate,
 i.e. a damping force of about k_Vlow times the deflection rate in the linear range, faded out
 smoothly with speed.  The rates are the ODE right-hand sides at the new state.  k_Vlow0 and
 V_low are parameters here (:class:`TransientParams`; the numbers are our defaults, tune them to
-the vehicle).  Wind-up at standstill (spinning wheel on the spot) is bounded: |u| <= 3 mu_x Fz
-/ Cx and |v| <= 3 mu_y Fz / Cy (three times the deflection at which the linear force would reach
-the friction limit, i.e. beyond the peak, so the force limit itself is unaffected).
+the vehicle).
+
+Wind-up limit.  At standstill the deflection equation has no relaxation (a = 0): a wheel
+spinning on the spot would wind the carcass up without bound and unwind it only by spinning
+back.  So each deflection is bounded by the larger of
+
+    3 mu Fz / C           three times the deflection at which the linear force reaches the
+                          friction limit (``windup``): the bound at (near) zero slip velocity;
+    sigma |vs| / VXLOW    the steady deflection sigma |vs| / |Vx| of the current slip velocity,
+                          with |Vx| not below the MF's own low-speed reference VXLOW.
+
+The second term is what keeps the model a relaxation model at speed: for |Vx| >= VXLOW it is
+never below the steady deflection, so once slip is steady kappa', alpha' are the steady slips
+and the forces the steady MF's at any slip, locked and spinning wheels included (a bound of
+3 mu Fz / C alone caps kappa' at about 3 mu Fz / Kxk ~ 0.16 and gives near-peak friction on a
+locked wheel).  At speed it cuts a deflection only if the slip velocity falls by more than
+|Vx| / VXLOW within a relaxation time.  Below VXLOW the transient slip is capped at |vs| /
+VXLOW, the slip the MF's low-speed handling would use, and when a wheel stops spinning the
+deflection drops with the slip velocity to the first bound.
 
 The Magic Formula is evaluated at Vx_eval = max(|Vx|, VXLOW) > 0 with kappa', alpha', so its
 low-speed reduction (use mode 1xx) does not remove the force at standstill; the transient
@@ -97,6 +113,18 @@ def _relax(q, vs, a, dt):
 
 
 @_jit
+def _windup(q, phi, vs, q_friction, gain):
+    """Deflection q [m] bounded by max(q_friction, gain |vs|) (module docstring, gain =
+    sigma / VXLOW [s]); returns (q, dq/dvs)."""
+    q_slip = gain * abs(vs)
+    if abs(q) <= max(q_friction, q_slip):
+        return q, phi
+    if q_friction >= q_slip:
+        return math.copysign(q_friction, q), 0.0
+    return math.copysign(q_slip, q), gain if q * vs > 0.0 else -gain
+
+
+@_jit
 def mf_transient_step(p, tp, state, fz, mu_x, mu_y, vx, vy, vsx, vsy, gamma, omega, pressure,
                       use_mode, dt, mf_out, out):
     """Advance the transient-slip states by one step and evaluate the Magic Formula.
@@ -128,14 +156,8 @@ def mf_transient_step(p, tp, state, fz, mu_x, mu_y, vx, vy, vsx, vsy, gamma, ome
     u, udot, phix = _relax(state[MFT_U], vsx, speed / sigx, dt)
     v, vdot, phiy = _relax(state[MFT_V], vsy, speed / sigy, dt)
     # wind-up limit (module docstring): Cx = Kxk / sigma_x
-    umax = tp[TP_WINDUP] * state[MFT_MUX] * fz * sigx / kxk
-    vmax = tp[TP_WINDUP] * state[MFT_MUY] * fz * sigy / kya
-    if abs(u) > umax:
-        u = math.copysign(umax, u)
-        phix = 0.0
-    if abs(v) > vmax:
-        v = math.copysign(vmax, v)
-        phiy = 0.0
+    u, phix = _windup(u, phix, vsx, tp[TP_WINDUP] * state[MFT_MUX] * fz * sigx / kxk, sigx / p[VXLOW])
+    v, phiy = _windup(v, phiy, vsy, tp[TP_WINDUP] * state[MFT_MUY] * fz * sigy / kya, sigy / p[VXLOW])
     kv = 0.0
     if speed < tp[TP_VLOW]:
         kv = 0.5 * tp[TP_KVLOW0] * (1.0 + math.cos(math.pi * speed / tp[TP_VLOW]))
