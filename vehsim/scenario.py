@@ -42,6 +42,7 @@ from vehsim.manoeuvres.iso4138 import circle_path
 from vehsim.metrics import PhasePlaneBand
 from vehsim.paths import resolve_tyre  # noqa: F401 (callers import it from here)
 from vehsim.plant import InitialState
+from vehsim.plant.step_limit import check_step
 from vehsim.plugins import create
 from vehsim.road import Road, bundled_roads, load_road
 from vehsim.sensors import SensorSuiteSpec, load_sensor_spec
@@ -342,6 +343,7 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     tyre = MagicFormulaTyre.from_tir(resolve_tyre(_relative(tyre_name, source) if f.tyre.file else tyre_name,
                                                   source))
     tyre_model = resolve_tyre_model(f.tyre, source)
+    check_step(f.plant.dt, vehicle, tyre, source)
     if isinstance(f.road, str):
         if not f.road.endswith(".toml") and f.road not in bundled_roads():
             raise ConfigError(source, "road", f.road, f"unknown road; bundled: {', '.join(bundled_roads())}")
