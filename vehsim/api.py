@@ -7,7 +7,11 @@
 
 from __future__ import annotations
 
+import math
+import warnings
 from pathlib import Path
+
+import numpy as np
 
 from vehsim import metrics as mx
 from vehsim.derived import derived_channels, phase_band
@@ -18,6 +22,8 @@ from vehsim.output import package_versions, write_metrics, write_parquet, write_
 from vehsim.rerun_log import car_geometry
 from vehsim.scenario import Scenario
 from vehsim.sim import RunResult, simulate
+from vehsim.tyre.models import handling_warning
+from vehsim.vehicle import WHEELS
 
 
 def ecu_metrics(timing: dict[str, dict]) -> dict[str, dict]:
@@ -76,9 +82,18 @@ def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = F
         result.metrics["track"] = track_info          # cone hits with times, pass/fail
     if f.manoeuvre.kind != "none":
         result.metrics["manoeuvre"] = man_info
+    warning = handling_warning(scenario.tyre_model.name, _steered(result.channels))
+    if warning:
+        result.metrics["warnings"] = [warning]
+        warnings.warn(f"{scenario.name}: {warning}", UserWarning, stacklevel=2)
     if out is not None:
         write_outputs(result, Path(out), band, hit_cones)
     return result
+
+
+def _steered(channels: dict) -> bool:
+    """Whether the road wheels were steered (by more than 0.5 deg): a handling run."""
+    return any(np.abs(channels[f"steer_{w}"]).max(initial=0.0) > math.radians(0.5) for w in WHEELS)
 
 
 def write_outputs(result: RunResult, out: Path, band=None, hit_cones=()) -> None:

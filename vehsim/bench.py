@@ -52,7 +52,7 @@ def bench(scenario_path: Path, duration: float = 20.0, steps: int = 20000, round
     models = [sc.tyre_model.name] + [m for m in TYRE_MODELS if m != sc.tyre_model.name]
     plants = {m: Plant(sc.vehicle, sc.tyre, sc.road, dt=f.plant.dt, faults=sc.faults,
                        use_mode=f.plant.tyre_use_mode,
-                       tyre_model=resolve_tyre_model(TyreChoice(model=m)))
+                       tyre_model=resolve_tyre_model(TyreChoice(model=m), tyre=sc.tyre))
               for m in models}
     plant = plants[models[0]]
     init = f.initial.state()

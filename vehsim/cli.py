@@ -27,6 +27,7 @@ import json
 import math
 import sys
 import tomllib
+import warnings
 from pathlib import Path
 
 from vehsim.errors import ConfigError
@@ -71,8 +72,12 @@ def cmd_run(args) -> int:
         overrides["duration"] = args.duration
     scenario = vehsim.load_scenario(resolve_scenario(args.scenario), overrides)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
-    res = vehsim.run(scenario, out, progress=not args.quiet and sys.stderr.isatty())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)       # printed below, once, without a traceback line
+        res = vehsim.run(scenario, out, progress=not args.quiet and sys.stderr.isatty())
     m = res.metrics
+    for w in m.get("warnings", ()):
+        print(f"vehsim: warning: {w}", file=sys.stderr)
     if not args.quiet:
         print(f"{scenario.name}: {res.status}"
               + (f" at t = {res.failure['time']:.3f} s: {res.failure['cause']}" if res.failure else ""))
@@ -88,11 +93,15 @@ def cmd_run(args) -> int:
 def cmd_list(args) -> int:
     from vehsim.paths import MODELS_DIR
     from vehsim.plugins import GROUPS, available, describe
+    from vehsim.tyre.models import TYRE_MODEL_USE
     from vehsim.vehicle import list_vehicles
 
     print("vehicles: ", ", ".join(list_vehicles()))
     print("tyres:    ", ", ".join(sorted(p.stem for p in (MODELS_DIR / "tyres").glob("*.tir"))))
     print("roads:    ", ", ".join(sorted(p.stem for p in (MODELS_DIR / "roads").glob("*.toml"))))
+    print("tyre models (tyre.model):")
+    for name, use in TYRE_MODEL_USE.items():
+        print(f"  {name:18s} {use}")
     print("scenarios:", ", ".join(sorted(p.stem for p in SCENARIOS_DIR.glob("*.toml"))))
     for kind in GROUPS:
         print(f"{kind}s:")

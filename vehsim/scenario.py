@@ -342,7 +342,7 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     tyre_name = f.tyre.file or vehicle.wheel.tyre
     tyre = MagicFormulaTyre.from_tir(resolve_tyre(_relative(tyre_name, source) if f.tyre.file else tyre_name,
                                                   source))
-    tyre_model = resolve_tyre_model(f.tyre, source)
+    tyre_model = resolve_tyre_model(f.tyre, source, tyre)
     check_step(f.plant.dt, vehicle, tyre, source)
     if isinstance(f.road, str):
         if not f.road.endswith(".toml") and f.road not in bundled_roads():

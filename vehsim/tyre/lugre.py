@@ -113,7 +113,9 @@ LP_KAPPA = 11
 LP_L = 12
 LP_N = 13
 LP_LOAD = 14        # 0 uniform, 1 parabolic
-LUGRE_N_PARAMS = 15
+LP_LOAD_EXP_Y = 15  # q: sigma0_y at load Fz = sigma0_y (Fz / fz_ref)^-q
+LP_FZ_REF = 16      # [N]
+LUGRE_N_PARAMS = 17
 LUGRE_LUMPED_N_STATE = 2
 LOADS = ("uniform", "parabolic")
 
@@ -183,6 +185,19 @@ def _fd_step(v):
 
 
 @_jit
+def _at_load(p, fz):
+    """p with the lateral stiffness of load fz [N]: sigma0_y (fz / fz_ref)^-q (q = 0: p itself).
+    The MF's cornering stiffness per unit load falls with load; without this a force-per-load
+    model corners the same per unit load on both axles (no load-transfer understeer)."""
+    q = p[LP_LOAD_EXP_Y]
+    if q == 0.0:
+        return p
+    pl = p.copy()
+    pl[LP_SIGMA0_Y] = p[LP_SIGMA0_Y] * (fz / p[LP_FZ_REF]) ** (-q)
+    return pl
+
+
+@_jit
 def _zero(state, out):
     for k in range(state.shape[0]):
         state[k] = 0.0
@@ -201,6 +216,7 @@ def lugre_lumped_step(p, state, fz, mu, vx, vy, vsx, vsy, dt, out):
     if fz <= 0.0:
         _zero(state, out)
         return
+    p = _at_load(p, fz)
     zx0, zy0 = state[0], state[1]
     zx, zy, fx, fy = _lumped_advance(p, zx0, zy0, mu, vx, vsx, vsy, dt)
     h = _fd_step(vsx)
@@ -309,6 +325,7 @@ def lugre_distributed_step(p, state, fz, mu, vx, vy, vsx, vsy, dt, out):
     if fz <= 0.0:
         _zero(state, out)
         return
+    p = _at_load(p, fz)
     h = _fd_step(vsx)
     fxp = _distributed_force(p, state, mu, vx, vsx + h, vsy, dt, False)[0]
     fxm = _distributed_force(p, state, mu, vx, vsx - h, vsy, dt, False)[0]
@@ -393,6 +410,9 @@ class LuGreTyreParams:
     theta: float = param(1.0, unit="-", lo=0.0, lo_open=True, doc="road condition (g -> g/theta)")
     n_cells: int = param(20, unit="-", lo=1, hi=1000, doc="cells of the distributed form")
     load: str = param("uniform", choices=LOADS, doc="normal load distribution along the patch")
+    load_exponent_y: float = param(0.0, unit="-", lo=-1.0, hi=1.0,
+                                   doc="q: sigma0_y at load Fz is sigma0_y (Fz / fz_ref)^-q")
+    fz_ref: float = param(4000.0, unit="N", lo=0.0, lo_open=True, doc="load at which sigma0_y holds")
     source: str = param("", doc="where the numbers come from")
 
     def validate(self, source=None, prefix: str = "") -> None:
@@ -405,7 +425,8 @@ class LuGreTyreParams:
         return np.array([self.sigma0_x, self.sigma0_y, self.sigma1_x, self.sigma1_y, self.sigma2_x,
                          self.sigma2_y, self.mu_c, self.mu_s, self.v_s, self.delta, self.theta,
                          self.kappa, self.patch_length, float(self.n_cells),
-                         float(LOADS.index(self.load))], dtype=np.float64)
+                         float(LOADS.index(self.load)), self.load_exponent_y, self.fz_ref],
+                        dtype=np.float64)
 
     @property
     def distributed_n_state(self) -> int:
