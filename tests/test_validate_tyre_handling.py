@@ -61,8 +61,9 @@ def test_lugre_lateral_fit_follows_the_tir():
     """The fitted LuGre lateral curves against the MF's Fy/Fz at FNOMIN, 20 m/s, over 0-3 deg
     (the handling range the fit covers; the shapes differ, module docstring of
     vehsim.tyre.models): RMS below 0.06 (measured 0.02-0.045; the longitudinal sets:
-    0.004-0.03) and within 15 % from 1 to 3 deg (below 1 deg the LuGre curve is up to 28 % stiffer); and the load exponent reproduces |Kya| / Fz over 0.5-1.5 FNOMIN within
-    10 % (a power law through FNOMIN against the MF's sine law: 9.7 % off at 0.5 FNOMIN, 4.9 %
+    0.004-0.03) and within 15 % from 1 to 3 deg (below 1 deg the LuGre curve is up to 28 %
+    stiffer); and the load exponent reproduces |Kya| / Fz over 0.5-1.5 FNOMIN within 10 % (a
+    power law through FNOMIN against the MF's sine law: 9.7 % off at 0.5 FNOMIN, 4.9 %
     at 0.6, 6.7 % at 1.4 on ev_225_55R17), for two .tir files."""
     for tir in ("ev_225_55R17", "pacejka_205_60R15"):
         tyre = MagicFormulaTyre.from_tir(SCENARIOS.parent / "models" / "tyres" / f"{tir}.tir")
