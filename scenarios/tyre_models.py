@@ -6,7 +6,7 @@ Sweeps the slip ratio (pure longitudinal) and the slip angle (pure lateral) at 2
 tyre's nominal load, and plots the steady-state force per unit load of every model: the Magic
 Formula (the transient MF relaxes to the same curve, so it is drawn once), the Dahl tyre (in
 steady state Coulomb friction at any slip), and the lumped and distributed LuGre tyres with
-the road's parameter set. One PNG per road and a combined figure; the peak mu and the slip at
+the road's parameter set (lateral stiffness fitted to the tyre, as runs use it). One PNG per road and a combined figure; the peak mu and the slip at
 the peak are printed.
 """
 
@@ -25,6 +25,7 @@ from vehsim.paths import MODELS_DIR  # noqa: E402
 from vehsim.tyre.dahl import dahl_tyre_steady  # noqa: E402
 from vehsim.tyre.lugre import load_lugre_sets, steady_curve  # noqa: E402
 from vehsim.tyre.magic_formula import MagicFormulaTyre  # noqa: E402
+from vehsim.tyre.models import lateral_lugre  # noqa: E402
 
 ROADS = (("dry asphalt", 1.0, "dry_asphalt"), ("wet asphalt", 0.55, "wet_asphalt"), ("snow", 0.3, "snow"))
 SPEED = 20.0  # m/s
@@ -40,9 +41,10 @@ def curves(tyre: MagicFormulaTyre, mu: float, lugre_set) -> dict[str, dict[str, 
     out = {"Magic Formula (= transient MF, steady)": {"kappa": mf_x, "alpha": -mf_y},
            "Dahl": {"kappa": dahl_x, "alpha": -dahl_y}}
     for form in ("lumped", "distributed"):
+        run_set = lateral_lugre(lugre_set, tyre, form == "distributed")   # as a run uses it
         out[f"LuGre {form}"] = {
-            "kappa": steady_curve(lugre_set, form, KAPPA, vx=SPEED, direction="x"),
-            "alpha": -steady_curve(lugre_set, form, np.tan(ALPHA), vx=SPEED, direction="y")}
+            "kappa": steady_curve(run_set, form, KAPPA, vx=SPEED, direction="x"),
+            "alpha": -steady_curve(run_set, form, np.tan(ALPHA), vx=SPEED, direction="y")}
     return out
 
 
