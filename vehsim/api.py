@@ -7,7 +7,11 @@
 
 from __future__ import annotations
 
+import math
+import warnings
 from pathlib import Path
+
+import numpy as np
 
 from vehsim import metrics as mx
 from vehsim.derived import derived_channels, phase_band
@@ -22,6 +26,8 @@ from vehsim.rerun_log import car_geometry
 from vehsim.run_dir import RunDir, open_run_dir
 from vehsim.scenario import Scenario
 from vehsim.sim import RunResult, simulate
+from vehsim.tyre.models import handling_warning
+from vehsim.vehicle import WHEELS
 
 
 def ecu_metrics(timing: dict[str, dict]) -> dict[str, dict]:
@@ -103,7 +109,16 @@ def _evaluate(scenario: Scenario, result: RunResult, stability_band):
         result.metrics["track"] = track_info          # cone hits with times, pass/fail
     if f.manoeuvre.kind != "none":
         result.metrics["manoeuvre"] = man_info
+    warning = handling_warning(scenario.tyre_model.name, _steered(result.channels))
+    if warning:
+        result.metrics["warnings"] = [warning]
+        warnings.warn(f"{scenario.name}: {warning}", UserWarning, stacklevel=3)
     return band, hit_cones
+
+
+def _steered(channels) -> bool:
+    """Whether the road wheels were steered (by more than 0.5 deg): a handling run."""
+    return any(np.abs(channels[f"steer_{w}"]).max(initial=0.0) > math.radians(0.5) for w in WHEELS)
 
 
 def write_outputs(result: RunResult, out: Path | RunDir, band=None, hit_cones=()) -> None:
