@@ -37,6 +37,14 @@ MASS = 9.5
 [VERTICAL]
 FNOMIN = 4000
 VERTICAL_STIFFNESS = 2.0e5
+[LONGITUDINAL_COEFFICIENTS]
+PCX1 = 1.6
+PDX1 = 1.1
+PKX1 = 21.5
+[LATERAL_COEFFICIENTS]
+PCY1 = 1.2
+PDY1 = 1.0
+PKY1 = -20.0
 [SHAPE]
 {radial width}
  1.0 0.0
@@ -115,17 +123,20 @@ def test_missing_file(tmp_path):
 
 
 def test_malformed_line(tmp_path):
+    """A malformed line is named by its number; its text is not echoed (the path may be a
+    link to some other file)."""
     path = _write(tmp_path, MINIMAL.replace("WIDTH = 0.2", "WIDTH 0.2"))
     with pytest.raises(ConfigError) as exc:
         read_tir(path)
-    _assert_msg(exc, path, "line 16 [DIMENSION]", "WIDTH 0.2")
+    _assert_msg(exc, path, "line 16 [DIMENSION]", "9 characters, not shown")
+    assert "WIDTH 0.2" not in str(exc.value)
 
 
 @pytest.mark.parametrize("line,field,value", [
     ("WIDTH = ", "[DIMENSION] WIDTH", "''"),
     ("WIDTH = 'open", "[DIMENSION] WIDTH", "'open"),
     ("WIDTH = 0.2 0.3", "[DIMENSION] WIDTH", "0.2 0.3"),
-    ("WI DTH = 0.2", "line 16", "WI DTH"),
+    ("WI DTH = 0.2", "line 16", "6 characters, not shown"),
 ])
 def test_bad_values(tmp_path, line, field, value):
     path = _write(tmp_path, MINIMAL.replace("WIDTH = 0.2", line))
@@ -153,7 +164,8 @@ def test_line_before_section(tmp_path):
     path = _write(tmp_path, "FITTYP = 61\n" + MINIMAL)
     with pytest.raises(ConfigError) as exc:
         read_tir(path)
-    _assert_msg(exc, path, "line 1", "FITTYP = 61")
+    _assert_msg(exc, path, "line 1", "11 characters, not shown")
+    assert "FITTYP" not in str(exc.value)
 
 
 def test_model_level_validation(tmp_path):

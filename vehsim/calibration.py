@@ -106,14 +106,10 @@ def load_calibration(table: EcuTable, scenario_vehicle: str, source, *, relative
     error messages; ``relative`` resolves paths relative to it)."""
     name = table.vehicle or scenario_vehicle
     try:
-        vehicle = load_vehicle(relative(name), table.vehicle_set, source)
+        vehicle = load_vehicle(relative(name), table.vehicle_set, source, "ecu.vehicle_set")
     except ConfigError as exc:
-        if exc.field == "vehicle":
+        if exc.field == "vehicle":      # the name itself: ecu.vehicle or the scenario's vehicle
             raise ConfigError(source, "ecu.vehicle", name, exc.allowed) from None
-        if table.vehicle_set:
-            # report it against the scenario field the ECU's overrides came from
-            raise ConfigError(source, f"ecu.vehicle_set.{exc.field}", exc.value,
-                              f"{exc.allowed} (the ECU's vehicle {name} with ecu.vehicle_set)") from None
         raise
     vehicle = scaled_mass(vehicle, table.mass_scale)
     tyre_name = table.tyre or vehicle.wheel.tyre

@@ -39,6 +39,8 @@ def _value(text: str):
         return tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         return text
+    except RecursionError:
+        raise ConfigError("--set", "value", text, "arrays and tables nested at most 32 levels") from None
 
 
 def _parse_sets(items: list[str]) -> dict:

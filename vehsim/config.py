@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 import types
 import typing
@@ -62,16 +63,76 @@ def field_path(prefix: str, key: str) -> str:
     return f"{prefix}.{key}" if prefix else key
 
 
+MAX_DEPTH = 32  # levels of nested tables and arrays in a file (deeper: a ConfigError)
+
+
 def load_toml(path: Path) -> dict:
-    """Read a TOML file; a missing file or a syntax error becomes a ConfigError."""
+    """Read a TOML file; a missing or unreadable file, text that is not UTF-8, a syntax
+    error (a duplicate key named) or nesting deeper than :data:`MAX_DEPTH` becomes a
+    ConfigError. The file's text is never echoed beyond a key's name."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(path, "<file>", str(path), "file not found")
     try:
-        with path.open("rb") as f:
-            return tomllib.load(f)
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(path, "<file>", str(path), f"a readable file ({exc.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise ConfigError(path, "<encoding>", f"byte 0x{raw[exc.start]:02x} on line {line}",
+                          "UTF-8 text (a TOML file is UTF-8)") from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
+        twice = _key_given_twice(str(exc), text)
+        if twice:
+            raise ConfigError(path, twice[0], f"given twice (line {twice[1]})",
+                              "valid TOML: each key once in its table") from None
         raise ConfigError(path, "<syntax>", str(exc), "valid TOML") from None
+    except RecursionError:
+        raise ConfigError(path, "<syntax>", "nested too deeply",
+                          f"at most {MAX_DEPTH} levels of nested tables and arrays") from None
+    check_depth(data, path)
+    return data
+
+
+_AT_LINE = re.compile(r"\(at line (\d+), column \d+\)")
+_KEY = r"(?:[A-Za-z0-9_-]+|\"[^\"]*\"|'[^']*')"
+_KEY_LINE = re.compile(rf"^\s*({_KEY}(?:\s*\.\s*{_KEY})*)\s*=")
+_HEADER = re.compile(rf"^\s*\[\[?\s*({_KEY}(?:\s*\.\s*{_KEY})*)\s*\]")
+
+
+def _key_given_twice(message: str, text: str) -> tuple[str, int] | None:
+    """(dotted key, line) of a key given twice (tomllib: "Cannot overwrite a value", which
+    names the line only), the key under its table header; None for other syntax errors."""
+    if not message.startswith("Cannot overwrite"):
+        return None
+    lines = text.splitlines()
+    m = _AT_LINE.search(message)
+    n = int(m.group(1)) - 1 if m else len(lines) - 1    # else: "at end of document"
+    key = _KEY_LINE.match(lines[n]) if 0 <= n < len(lines) else None
+    if key is None:
+        return None
+    header = next((h.group(1) for h in map(_HEADER.match, reversed(lines[:n])) if h), "")
+    name = re.sub(r"\s*\.\s*", ".", key.group(1))
+    return field_path(re.sub(r"\s*\.\s*", ".", header), name), n + 1
+
+
+def check_depth(value: Any, source, where: str = "", limit: int = MAX_DEPTH) -> None:
+    """ConfigError if tables and arrays in ``value`` nest deeper than ``limit`` levels
+    (loading code recurses over them; a file of 500 levels is no scenario)."""
+    stack = [(value, where, 0)]
+    while stack:
+        node, path, depth = stack.pop()
+        if depth > limit:
+            raise ConfigError(source, path or "<top>", f"<{depth} levels deep>",
+                              f"at most {limit} levels of nested tables and arrays")
+        if isinstance(node, Mapping):
+            stack.extend((v, field_path(path, str(k)), depth + 1) for k, v in node.items())
+        elif isinstance(node, (list, tuple)):
+            stack.extend((v, f"{path}[{i}]", depth + 1) for i, v in enumerate(node))
 
 
 def _describe_range(meta: Mapping) -> str:
@@ -243,19 +304,22 @@ def merge(base: Mapping, override: Mapping) -> dict:
     return out
 
 
+_PATH_PART = re.compile(r"([A-Za-z0-9_-]*)((?:\[\d+\])*)")
+
+
 def _path_keys(dotted: str) -> list[str | int]:
     """'a.b[1].c' or 'a.b.1.c' -> ['a', 'b', 1, 'c'] (an index selects an array element)."""
     keys: list[str | int] = []
     for part in dotted.split("."):
-        name, _, rest = part.partition("[")
+        m = _PATH_PART.fullmatch(part)
+        if not part or m is None:
+            raise ConfigError(None, dotted, part, "a dotted key path such as initial.speed_kph or "
+                              "estimators[0].options.x (names of letters, digits, '_', '-'; "
+                              "an array index a whole number)")
+        name, indices = m.groups()
         if name:
             keys.append(int(name) if name.isdigit() else name)
-        while rest:
-            index, _, rest = rest.partition("]")
-            if not index.isdigit():
-                raise ConfigError(None, dotted, index, "an array index must be a whole number")
-            keys.append(int(index))
-            rest = rest.removeprefix("[")
+        keys.extend(int(i) for i in re.findall(r"\d+", indices))
     return keys
 
 

@@ -25,13 +25,14 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from vehsim.actuators import FaultEvent
 from vehsim.calibration import EcuTable, calibration_of, load_calibration
-from vehsim.config import from_mapping, load_toml, param, set_path
+from vehsim.config import check_depth, field_path, from_mapping, load_toml, param, set_path
 from vehsim.ecu_api import Calibration, Track
 from vehsim.ecu_config import (StackSpec, StageSpec, check_rate, expand_stack, resolve_stack,
                                stage_tables, validate_options)
@@ -50,6 +51,9 @@ from vehsim.tyre.models import TyreChoice, TyreModel, resolve_tyre_model
 from vehsim.vehicle import WHEELS, VehicleSpec, load_vehicle
 
 ALIASES = {"speed_kph": "initial.speed_kph"}
+
+#: A scenario's name: it names its output directory (runs/<name>), so a plain file name.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -253,6 +257,12 @@ class ScenarioFile:
     manoeuvre: ManoeuvreTable = ManoeuvreTable()
     stability_band: StabilityBandTable = StabilityBandTable()
 
+    def validate(self, source, prefix):
+        if not NAME_PATTERN.fullmatch(self.name):
+            raise ConfigError(source, field_path(prefix, "name"), self.name,
+                              "a file name (it names the output directory runs/<name>): 1 to 100 "
+                              "letters, digits, '_', '-' and '.', starting with a letter or digit")
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -327,6 +337,9 @@ def _apply_overrides(data: dict, overrides: dict[str, Any], source) -> dict:
 
 def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides: Any) -> Scenario:
     """Validate and resolve a scenario table (as read from TOML)."""
+    check_depth(data, source)
+    for key, value in overrides.items():
+        check_depth(value, source, key)
     # A stack file is expanded before the other overrides, so that they can reach into it.
     first = {k: v for k, v in overrides.items() if k == "stack"}
     data = expand_stack(_apply_overrides(data, first, source), source)
@@ -337,7 +350,7 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     f = from_mapping(ScenarioFile, data, source)
     if "driver" in data and "name" not in data["driver"]:
         raise ConfigError(source, "driver.name", None, "required field is missing")
-    vehicle = load_vehicle(_relative(f.vehicle, source), f.vehicle_set, source)
+    vehicle = load_vehicle(_relative(f.vehicle, source), f.vehicle_set, source, "vehicle_set")
     tyre_name = f.tyre.file or vehicle.wheel.tyre
     tyre = MagicFormulaTyre.from_tir(resolve_tyre(_relative(tyre_name, source) if f.tyre.file else tyre_name,
                                                   source))
@@ -345,9 +358,9 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     if isinstance(f.road, str):
         if not f.road.endswith(".toml") and f.road not in bundled_roads():
             raise ConfigError(source, "road", f.road, f"unknown road; bundled: {', '.join(bundled_roads())}")
-        road = load_road(_relative(f.road, source) if f.road.endswith(".toml") else f.road)
+        road = load_road(_relative(f.road, source) if f.road.endswith(".toml") else f.road, source)
     elif isinstance(f.road, dict):
-        road = Road.from_config(f.road, source)
+        road = Road.from_config(f.road, source, field_prefix="road")
     else:
         raise ConfigError(source, "road", f.road, "a road name, a .toml path, or an inline table")
     sensors = load_sensor_spec(f.sensors, source)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import math
 import re
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -33,6 +34,8 @@ COMPARE_CHANNELS = (("yaw_rate", "yaw rate [rad/s]"), ("ay", "lateral accelerati
                     ("beta", "sideslip [rad]"), ("speed", "speed [m/s]"),
                     ("steer_fl", "front-left road-wheel steer [rad]"), ("ax", "longitudinal acceleration [m/s^2]"))
 STUDY_RRD = "study.rrd"
+MAX_JOBS = 256      # sweep processes
+MAX_POINTS = 10000  # grid points of one sweep
 STUDY_RATE_HZ = 200.0  # Hz, samples per second kept in study.rrd (as a run's rrd_rate_hz)
 
 
@@ -75,7 +78,13 @@ def _run_point(scenario_path: str, point: dict[str, Any], out: str) -> dict[str,
 def sweep(scenario_path: Path, grid: dict[str, list[Any]], out_dir: Path, jobs: int = 1,
           progress: bool = True) -> list[dict[str, Any]]:
     """Run every combination of the grid (one run directory each) and write the summary
-    table ``summary.csv`` and ``summary.parquet`` in ``out_dir``. Returns the rows."""
+    table ``summary.csv`` and ``summary.parquet`` in ``out_dir``. Returns the rows.
+    ``jobs``: parallel processes, 1 to :data:`MAX_JOBS`; at most :data:`MAX_POINTS` points."""
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= MAX_JOBS:
+        raise ConfigError("vehsim sweep", "--jobs", jobs, f"allowed [1, {MAX_JOBS}] (parallel processes)")
+    size = math.prod(len(v) for v in grid.values())
+    if size > MAX_POINTS:
+        raise ConfigError("vehsim sweep", "--grid", f"{size} points", f"at most {MAX_POINTS} points")
     # Validate every point before anything runs (bad input: a clear error, nothing lost).
     points = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
     for point in points:

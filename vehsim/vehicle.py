@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehsim.config import from_mapping, load_toml, merge, param
+from vehsim.config import field_path, from_mapping, load_toml, merge, param
 from vehsim.errors import ConfigError
 from vehsim.paths import MODELS_DIR
 
@@ -79,7 +79,7 @@ class TrackSpec:
 class MotorSpec:
     """In-wheel motor, identical on every driven wheel; torques at the wheel."""
 
-    driven: tuple[str, ...] = param(("fl", "fr", "rl", "rr"), doc="driven wheels")
+    driven: tuple[str, ...] = param(("fl", "fr", "rl", "rr"), min_items=1, doc="driven wheels, at least one")
     max_torque: float = param(unit="N m", lo=0.0, hi=1e5, doc="motoring limit in the constant-torque range")
     max_power: float = param(unit="W", lo=1.0, hi=1e7, lo_open=True, doc="motoring limit above base speed")
     regen_torque: float = param(unit="N m", lo=0.0, hi=1e5, doc="regenerative limit")
@@ -96,6 +96,8 @@ class MotorSpec:
         for w in self.driven:
             if w not in WHEELS:
                 raise ConfigError(source, f"{prefix}.driven", w, f"wheel names are {', '.join(WHEELS)}")
+        if len(set(self.driven)) != len(self.driven):
+            raise ConfigError(source, f"{prefix}.driven", list(self.driven), "each wheel at most once")
 
     @property
     def wheel_mask(self) -> np.ndarray:
@@ -208,10 +210,12 @@ def list_vehicles() -> list[str]:
 
 
 def load_vehicle(name_or_path: str | Path, overrides: dict | None = None,
-                 referrer: str | Path | None = None) -> VehicleSpec:
+                 referrer: str | Path | None = None, overrides_field: str = "vehicle_set") -> VehicleSpec:
     """Load ``models/vehicles/<name>.toml`` (or a path), with optional nested overrides.
 
-    ``referrer`` is the file that names the vehicle (a scenario), for error messages.
+    ``referrer`` is the file that names the vehicle (a scenario), for error messages; an
+    error the ``overrides`` cause is reported against it, as ``<overrides_field>.<field>``
+    (the vehicle file alone is checked first: its own errors name it).
     """
     path = Path(name_or_path)
     if path.suffix != ".toml":
@@ -221,11 +225,15 @@ def load_vehicle(name_or_path: str | Path, overrides: dict | None = None,
                               f"unknown vehicle; known: {', '.join(list_vehicles())}")
     elif not path.is_file():
         raise ConfigError(referrer, "vehicle", str(name_or_path), "vehicle file not found")
-    data = load_toml(path)
-    if overrides:
-        data = merge(data, overrides)
-    data.setdefault("source", str(path))
-    return from_mapping(VehicleSpec, data, path)
+    data = {"source": str(path), **load_toml(path)}
+    spec = from_mapping(VehicleSpec, data, path)
+    if not overrides:
+        return spec
+    try:
+        return from_mapping(VehicleSpec, merge(data, overrides), path)
+    except ConfigError as exc:
+        raise ConfigError(referrer, field_path(overrides_field, exc.field), exc.value,
+                          f"{exc.allowed} (vehicle {path.name} with {overrides_field})") from None
 
 
 def steer_limits(spec: SteeringSpec) -> tuple[np.ndarray, np.ndarray]:

@@ -9,8 +9,8 @@ import numpy as np
 
 from vehsim.config import from_mapping, param
 from vehsim.drivers.speed_hold import SpeedHold, SpeedHoldOptions
-from vehsim.errors import ConfigError
 from vehsim.ecu_api import DriverDemand, PluginContext, SensorFrame
+from vehsim.errors import ConfigError, cut
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -23,41 +23,58 @@ class ReplayOptions(SpeedHoldOptions):
     replay_brake: bool = param(False, doc="apply the trace's brake pressure")
 
 
+def _numbers(column, source, where: str, path: Path, name: str) -> np.ndarray:
+    """A trace column as float64; a column that does not hold numbers is a ConfigError."""
+    try:
+        return np.asarray(column, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(source, f"{where}.file", str(path), f"column {name} must hold numbers") from None
+
+
+def _parquet_columns(path: Path, source, where: str) -> dict[str, np.ndarray]:
+    import pyarrow.parquet as pq   # only for a Parquet trace
+
+    try:
+        table = pq.read_table(path)
+    except Exception as exc:   # pyarrow raises several kinds for a corrupt file
+        raise ConfigError(source, f"{where}.file", str(path),
+                          f"a readable Parquet file ({type(exc).__name__}: {cut(str(exc))})") from None
+    cols = set(table.column_names)
+    if not {"t", "driver.steering_wheel_angle"} <= cols:
+        raise ConfigError(source, f"{where}.file", str(path),
+                          "a Parquet trace needs columns t and driver.steering_wheel_angle")
+    out = {"t": "t", "swa": "driver.steering_wheel_angle", "torque": "driver.torque",
+           "brake": "driver.brake_pressure"}
+    return {key: _numbers(table.column(col).to_numpy(zero_copy_only=False), source, where, path, col)
+            for key, col in out.items() if col in cols}
+
+
+def _csv_columns(path: Path, source, where: str) -> dict[str, np.ndarray]:
+    try:
+        data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
+    except (ValueError, OSError) as exc:   # UnicodeDecodeError is a ValueError
+        raise ConfigError(source, f"{where}.file", str(path), f"unreadable CSV: {cut(str(exc))}") from None
+    names = data.dtype.names or ()
+    if "t" not in names or "steering_wheel_angle_deg" not in names:
+        raise ConfigError(source, f"{where}.file", str(path),
+                          "a CSV trace needs a header with columns t, steering_wheel_angle_deg "
+                          "(optional: torque [N m], brake_pressure [bar])")
+    data = np.atleast_1d(data)
+    out = {"t": np.asarray(data["t"], float),
+           "swa": np.radians(np.asarray(data["steering_wheel_angle_deg"], float))}
+    for key, col in (("torque", "torque"), ("brake", "brake_pressure")):
+        if col in names:
+            out[key] = np.asarray(data[col], float)
+    return out
+
+
 def _load_trace(path: Path, source, where: str) -> dict[str, np.ndarray]:
     """Trace columns in SI (t [s], swa [rad], torque [N m], brake [bar])."""
     if not path.is_file():
         raise ConfigError(source, f"{where}.file", str(path), "trace file not found")
-    out: dict[str, np.ndarray] = {}
-    if path.suffix.lower() == ".parquet":
-        import pyarrow.parquet as pq   # only for a Parquet trace
-        table = pq.read_table(path)
-        cols = set(table.column_names)
-        if not {"t", "driver.steering_wheel_angle"} <= cols:
-            raise ConfigError(source, f"{where}.file", str(path),
-                              "a Parquet trace needs columns t and driver.steering_wheel_angle")
-        out["t"] = table.column("t").to_numpy()
-        out["swa"] = table.column("driver.steering_wheel_angle").to_numpy()
-        for key, col in (("torque", "driver.torque"), ("brake", "driver.brake_pressure")):
-            if col in cols:
-                out[key] = table.column(col).to_numpy()
-    else:
-        try:
-            data = np.genfromtxt(path, delimiter=",", names=True, dtype=float, encoding="utf-8")
-        except ValueError as exc:
-            raise ConfigError(source, f"{where}.file", str(path), f"unreadable CSV: {exc}") from None
-        names = data.dtype.names or ()
-        if "t" not in names or "steering_wheel_angle_deg" not in names:
-            raise ConfigError(source, f"{where}.file", str(path),
-                              "a CSV trace needs a header with columns t, steering_wheel_angle_deg "
-                              "(optional: torque [N m], brake_pressure [bar])")
-        data = np.atleast_1d(data)
-        out["t"] = np.asarray(data["t"], float)
-        out["swa"] = np.radians(np.asarray(data["steering_wheel_angle_deg"], float))
-        for key, col in (("torque", "torque"), ("brake", "brake_pressure")):
-            if col in names:
-                out[key] = np.asarray(data[col], float)
-    t = out["t"]
-    ok = np.isfinite(t) & np.isfinite(out["swa"])
+    read = _parquet_columns if path.suffix.lower() == ".parquet" else _csv_columns
+    out = read(path, source, where)
+    ok = np.isfinite(out["t"]) & np.isfinite(out["swa"])
     out = {k: v[ok] for k, v in out.items()}
     if out["t"].size < 2 or np.any(np.diff(out["t"]) <= 0):
         raise ConfigError(source, f"{where}.file", str(path),
@@ -74,14 +91,15 @@ class ReplayDriver:
 
     Options = ReplayOptions
 
-    def __init__(self, options: ReplayOptions, trace: dict[str, np.ndarray]):
+    def __init__(self, options: ReplayOptions, trace: dict[str, np.ndarray], source=None,
+                 where: str = "driver.options"):
         self.options = options
         self.rate_hz = options.rate_hz
         self._hold = SpeedHold(options)
         self._trace = trace
         for key, flag in (("torque", options.replay_torque), ("brake", options.replay_brake)):
             if flag and key not in trace:
-                raise ConfigError(None, f"driver.options.replay_{key}", True,
+                raise ConfigError(source, f"{where}.replay_{key}", True,
                                   f"the trace {options.file} has no {key} column")
 
     @classmethod
@@ -90,7 +108,7 @@ class ReplayDriver:
         path = Path(o.file)
         if not path.is_absolute() and source is not None and (Path(source).parent / path).exists():
             path = Path(source).parent / path
-        return cls(o, _load_trace(path, source, where))
+        return cls(o, _load_trace(path, source, where), source, where)
 
     def reset(self, ctx: PluginContext) -> None:
         self._hold.reset(ctx)

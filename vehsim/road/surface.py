@@ -104,11 +104,14 @@ def bundled_roads() -> list[str]:
     return sorted(p.stem for p in _roads_dir().glob("*.toml"))
 
 
-def load_road(name_or_path: str | Path) -> Road:
-    """Load a road by bundled name (``"ice"`` -> models/roads/ice.toml) or by file path."""
+def load_road(name_or_path: str | Path, referrer: str | Path | None = None) -> Road:
+    """Load a road by bundled name (``"ice"`` -> models/roads/ice.toml) or by file path;
+    ``referrer`` is the file that names the road (a scenario), for the message when there
+    is no such road."""
     s = str(name_or_path)
     is_path = isinstance(name_or_path, Path) or s.endswith(".toml") or "/" in s or "\\" in s
     path = Path(s) if is_path else _roads_dir() / f"{s}.toml"
     if not path.is_file():
-        raise ConfigError(path, "road", s, "a road file path or one of: " + ", ".join(bundled_roads()))
+        raise ConfigError(referrer if referrer is not None else path, "road", s,
+                          "a road file path or one of: " + ", ".join(bundled_roads()))
     return Road.from_config(load_toml(path), path)

@@ -53,12 +53,12 @@ in MFeval's order.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from vehsim.config import MISSING
 from vehsim.errors import ConfigError
 
 from .mf_base import (  # noqa: F401  (the layouts are part of this module's interface)
@@ -72,7 +72,7 @@ from .mf_slip import (decode_use_mode, gxa_weight, gyk_weight, kappa_induced_fy,
 from .mf_vertical import (  # noqa: F401  (effective_rolling_radius, vertical_force: public here)
     carcass, contact_patch, effective_rolling_radius, loaded_radius, re_iterate, re_of_omega, vertical_force,
 )
-from .mfeval_defaults import MANDATORY
+from .mf_limits import REQUIRED, check_parameters
 from .tir import FITTYP_VERSIONS, TirFile, read_tir
 
 export_indices(globals())  # PCX1 = ..., FNOMIN = ... (numba freezes them as constants)
@@ -252,7 +252,8 @@ class MagicFormulaTyre:
     # ---- construction ----
     @classmethod
     def from_tir(cls, path: str | Path) -> "MagicFormulaTyre":
-        """Read a .tir file; absent keys take MFeval readTIR's defaults."""
+        """Read a .tir file; the keys of ``mf_limits.REQUIRED`` must be given, other absent keys
+        take MFeval readTIR's defaults."""
         tir = read_tir(path)
         return cls.from_tirfile(tir)
 
@@ -268,9 +269,10 @@ class MagicFormulaTyre:
             if isinstance(value, str):
                 raise ConfigError(path, key, value, "a number")
             p[idx] = value
-        for key in MANDATORY:
+        for key in REQUIRED:
             if key not in flat:
-                raise ConfigError(path, key, None, "must be given in the file")
+                raise ConfigError(path, key, MISSING, "must be given in the file (vehsim.tyre.mf_limits: "
+                                  "geometry, vertical data and the core force coefficients)")
         _validate(path, p)
         p.flags.writeable = False
         fittyp = int(p[FITTYP])
@@ -342,27 +344,7 @@ class MagicFormulaTyre:
 
 
 def _validate(path, p: np.ndarray) -> None:
-    def need(key, ok, allowed):
-        v = float(p[INDEX[key]])
-        if not (math.isfinite(v) and ok(v)):
-            raise ConfigError(path, key, v, allowed)
-
-    need("FITTYP", lambda v: v in (5, 6, 21, 61, 62), "one of 5, 6, 21, 61, 62")
-    for key in ("UNLOADED_RADIUS", "WIDTH", "FNOMIN", "VERTICAL_STIFFNESS", "LONGVL", "VXLOW",
-                "NOMPRES", "LFZO"):
-        need(key, lambda v: v > 0.0, "> 0")
-    need("INFLPRES", lambda v: v > 0.0, "> 0 [Pa]")
-    need("VERTICAL_DAMPING", lambda v: v >= 0.0, ">= 0 [N s/m]")
-    for lo, hi in (("FZMIN", "FZMAX"), ("KPUMIN", "KPUMAX"), ("ALPMIN", "ALPMAX"),
-                   ("CAMMIN", "CAMMAX"), ("PRESMIN", "PRESMAX")):
-        vlo = float(p[INDEX[lo]])
-        need(hi, lambda v, vlo=vlo: v > vlo, f"> {lo} = {vlo}")
-    need("FZMIN", lambda v: v >= 0.0, ">= 0 [N]")
-    cz, r0, fz0, q2 = (float(p[INDEX[k]]) for k in ("VERTICAL_STIFFNESS", "UNLOADED_RADIUS", "FNOMIN", "Q_FZ2"))
-    need("Q_FZ2", lambda v: (cz * r0 / fz0) ** 2 - 4.0 * v >= 0.0,
-         f"<= (VERTICAL_STIFFNESS*UNLOADED_RADIUS/FNOMIN)^2/4 = {(cz * r0 / fz0) ** 2 / 4:.6g}")
-    for key in ("PCX1", "PCY1"):
-        need(key, lambda v: v > 0.0, "> 0 (shape factor)")
+    check_parameters(path, p, INDEX)
 
 
 # --------------------------------------------------------------------------

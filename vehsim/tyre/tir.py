@@ -20,6 +20,9 @@ Rules implemented here (those of MFeval 4.3.1 ``readTIR`` and the TNO format):
 * CRLF, LF and CR line endings are accepted;
 * table sections (``[SHAPE]``: a ``{radial width}`` header then rows of
   numbers) are kept as tables;
+* the file's text is never echoed in an error beyond the value of a key vehsim knows (a
+  path may name, or link to, some other file): a malformed line is reported by its number;
+  a file with NUL bytes is not a text file;
 * ``[UNITS]`` must be SI (meter, newton, radian, kilogram, second, pascal, in
   any of their usual spellings).  Converting a non-SI file would need the
   physical dimension of every one of the ~280 coefficients (many are
@@ -41,6 +44,8 @@ from typing import Union
 
 from vehsim.errors import ConfigError
 
+from .mfeval_defaults import PARAMETERS, STRING_DEFAULTS
+
 Value = Union[float, str]
 
 #: FITTYP -> Magic Formula version string.
@@ -58,6 +63,9 @@ SI_UNITS: dict[str, tuple[str, ...]] = {
 
 #: Sections whose body is a table of numbers rather than KEY = value lines.
 TABLE_SECTIONS = frozenset({"SHAPE"})
+
+#: Keys whose bad value an error message shows (others: withheld, see the module docstring).
+KNOWN_KEYS = frozenset(k for k, _, _ in PARAMETERS) | frozenset(STRING_DEFAULTS) | frozenset(SI_UNITS)
 
 _KEY_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _SECTION_RE = re.compile(r"^\[\s*([A-Za-z0-9_ ]+?)\s*\]$")
@@ -116,6 +124,16 @@ class TirFile:
         return FITTYP_VERSIONS[self.fittyp]
 
 
+class Withheld:
+    """A piece of the file in a message, shown by its length only."""
+
+    def __init__(self, text: str):
+        self.n = len(text)
+
+    def __repr__(self) -> str:
+        return f"<{self.n} characters, not shown>"
+
+
 def _first_unquoted(text: str, chars: str) -> int:
     """Index of the first character of ``chars`` outside quotes, or -1."""
     quote = None
@@ -142,8 +160,18 @@ def _split_assignment(text: str) -> tuple[str, str] | None:
     return None if i < 0 else (text[:i], text[i + 1:])
 
 
-def _parse_value(raw: str, path: Path, where: str) -> Value:
+def _parse_value(raw: str, path: Path, where: str, known: bool = True) -> Value:
+    """A number or a string; a ConfigError shows ``raw`` only for a ``known`` key."""
     raw = raw.strip()
+    try:
+        return _value(raw, path, where)
+    except ConfigError as exc:
+        if known:
+            raise
+        raise ConfigError(path, where, Withheld(raw), exc.allowed) from None
+
+
+def _value(raw: str, path: Path, where: str) -> Value:
     if not raw:
         raise ConfigError(path, where, raw, "a number or a quoted string (the value is empty)")
     if raw[0] in "'\"":
@@ -166,6 +194,11 @@ def _parse_value(raw: str, path: Path, where: str) -> Value:
     raise ConfigError(path, where, raw, "a number or a quoted string")
 
 
+def _is_row(body: str) -> bool:
+    """A line of a table section: numbers only."""
+    return all(_NUMBER_RE.match(t) for t in body.split())
+
+
 def _check_units(path: Path, units: dict[str, Value]) -> None:
     for key, value in units.items():
         allowed = SI_UNITS.get(key)
@@ -182,11 +215,14 @@ def read_tir(path: str | Path) -> TirFile:
     """Parse a ``.tir`` file.  Raises :class:`ConfigError` on any problem."""
     path = Path(path)
     try:
-        text = path.read_bytes().decode("utf-8", errors="replace")
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise ConfigError(path, "file", str(path), "an existing .tir tyre property file") from None
     except OSError as exc:
         raise ConfigError(path, "file", str(path), f"a readable file ({exc.strerror})") from None
+    if b"\0" in raw:
+        raise ConfigError(path, "file", str(path), "a text file (it holds NUL bytes)")
+    text = raw.decode("utf-8", errors="replace")   # bytes that are not UTF-8: harmless in comments
 
     sections: dict[str, dict[str, Value]] = {}
     tables: dict[str, list[list[float]]] = {}
@@ -205,23 +241,25 @@ def read_tir(path: str | Path) -> TirFile:
             continue
         where = f"line {lineno}" + (f" [{current}]" if current else "")
         if current is None:
-            raise ConfigError(path, where, stripped, "a [SECTION] header before any KEY = value line")
+            raise ConfigError(path, where, Withheld(stripped), "a [SECTION] header before any KEY = value line")
         parts = _split_assignment(body)
         if parts is None:
             if current in TABLE_SECTIONS or body.startswith("{"):
                 if body.startswith("{"):
                     continue  # table header such as {radial width}
-                try:
-                    tables.setdefault(current, []).append([float(t) for t in body.split()])
-                except ValueError:
-                    raise ConfigError(path, where, stripped, "a row of numbers in a table section") from None
+                if not _is_row(body):
+                    raise ConfigError(path, where, Withheld(stripped), "a row of finite numbers in a table section")
+                tables.setdefault(current, []).append([_value(t, path, where) for t in body.split()])
                 continue
-            raise ConfigError(path, where, stripped, "KEY = value (a '$' or '!' comment, a [SECTION] or a blank line)")
-        key, raw = parts[0].strip(), parts[1]
+            raise ConfigError(path, where, Withheld(stripped),
+                              "KEY = value (a '$' or '!' comment, a [SECTION] or a blank line)")
+        key, value = parts[0].strip(), parts[1]
         if not _KEY_RE.match(key):
-            raise ConfigError(path, where, key, "a parameter name made of letters, digits and '_'")
+            raise ConfigError(path, where, Withheld(key), "a parameter name made of letters, digits and '_'")
         key = key.upper()
-        sections[current][key] = _parse_value(raw, path, f"[{current}] {key}")
+        if key in sections[current]:
+            raise ConfigError(path, f"[{current}] {key}", Withheld(value), f"given once per section ({where})")
+        sections[current][key] = _parse_value(value, path, f"[{current}] {key}", key in KNOWN_KEYS)
 
     if "UNITS" in sections:
         _check_units(path, sections["UNITS"])
