@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from vehsim.errors import ConfigError
+from vehsim.paths import is_file
 
 T = TypeVar("T")
 
@@ -71,7 +72,7 @@ def load_toml(path: Path) -> dict:
     error (a duplicate key named) or nesting deeper than :data:`MAX_DEPTH` becomes a
     ConfigError. The file's text is never echoed beyond a key's name."""
     path = Path(path)
-    if not path.is_file():
+    if not is_file(path):
         raise ConfigError(path, "<file>", str(path), "file not found")
     try:
         raw = path.read_bytes()
@@ -307,13 +308,13 @@ def merge(base: Mapping, override: Mapping) -> dict:
 _PATH_PART = re.compile(r"([A-Za-z0-9_-]*)((?:\[\d+\])*)")
 
 
-def _path_keys(dotted: str) -> list[str | int]:
+def _path_keys(dotted: str, source=None) -> list[str | int]:
     """'a.b[1].c' or 'a.b.1.c' -> ['a', 'b', 1, 'c'] (an index selects an array element)."""
     keys: list[str | int] = []
     for part in dotted.split("."):
         m = _PATH_PART.fullmatch(part)
         if not part or m is None:
-            raise ConfigError(None, dotted, part, "a dotted key path such as initial.speed_kph or "
+            raise ConfigError(source, dotted, part, "a dotted key path such as initial.speed_kph or "
                               "estimators[0].options.x (names of letters, digits, '_', '-'; "
                               "an array index a whole number)")
         name, indices = m.groups()
@@ -323,27 +324,27 @@ def _path_keys(dotted: str) -> list[str | int]:
     return keys
 
 
-def set_path(table: dict, dotted: str, value: Any) -> None:
+def set_path(table: dict, dotted: str, value: Any, source=None) -> None:
     """Set ``table['a']['b']['c'] = value`` for ``dotted = 'a.b.c'``, creating tables;
     ``estimators[0].options.x`` (or ``estimators.0.options.x``) sets a field of an array's
-    element."""
-    keys = _path_keys(dotted)
+    element. ``source``: the file ``table`` came from, for error messages."""
+    keys = _path_keys(dotted, source)
     node: Any = table
     for key, nxt in zip(keys[:-1], keys[1:]):
         if isinstance(key, int):
             if not isinstance(node, list) or not -len(node) <= key < len(node):
-                raise ConfigError(None, dotted, value, f"no element {key} in this array")
+                raise ConfigError(source, dotted, value, f"no element {key} in this array")
             node = node[key]
         else:
             if not isinstance(node, dict):
-                raise ConfigError(None, dotted, value, f"'{key}' is not in a table")
+                raise ConfigError(source, dotted, value, f"'{key}' is not in a table")
             node = node.setdefault(key, [] if isinstance(nxt, int) else {})
         if not isinstance(node, (dict, list)):
-            raise ConfigError(None, dotted, value, f"'{key}' is not a table")
+            raise ConfigError(source, dotted, value, f"'{key}' is not a table")
     last = keys[-1]
     if isinstance(last, int):
         if not isinstance(node, list) or not -len(node) <= last < len(node):
-            raise ConfigError(None, dotted, value, f"no element {last} in this array")
+            raise ConfigError(source, dotted, value, f"no element {last} in this array")
     elif not isinstance(node, dict):
-        raise ConfigError(None, dotted, value, f"'{last}' is not in a table")
+        raise ConfigError(source, dotted, value, f"'{last}' is not in a table")
     node[last] = value

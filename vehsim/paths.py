@@ -21,13 +21,22 @@ SCENARIOS_DIR = _data_dir("scenarios")
 CAR14_XML = MODELS_DIR / "car14.xml"
 
 
+def is_file(path: str | Path) -> bool:
+    """``Path(path).is_file()``, False (not an OSError or ValueError) for a name the system
+    cannot look up: too long, or with a NUL byte in it."""
+    try:
+        return Path(path).is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def resolve_scenario(name: str) -> Path:
     """A path, or the name of a bundled scenario (scenarios/<name>.toml)."""
     p = Path(name)
-    if p.is_file():
+    if is_file(p):
         return p
     bundled = SCENARIOS_DIR / f"{name.removesuffix('.toml')}.toml"
-    if bundled.is_file():
+    if is_file(bundled):
         return bundled
     known = ", ".join(sorted(q.stem for q in SCENARIOS_DIR.glob("*.toml")))
     raise ConfigError(name, "<file>", name, f"scenario file not found; bundled: {known}")
@@ -39,7 +48,7 @@ def resolve_tyre(name: str, source=None, field: str = "tyre") -> Path:
     path = Path(name)
     if path.suffix.lower() != ".tir":
         path = MODELS_DIR / "tyres" / f"{name}.tir"
-    if not path.is_file():
+    if not is_file(path):
         known = ", ".join(sorted(p.stem for p in (MODELS_DIR / "tyres").glob("*.tir")))
         raise ConfigError(source, field, name, f"tyre file not found; bundled: {known}")
     return path

@@ -41,7 +41,7 @@ from vehsim.manoeuvres import iso3888
 from vehsim.manoeuvres.iso3888 import Footprint, max_path_margin
 from vehsim.manoeuvres.iso4138 import circle_path
 from vehsim.metrics import PhasePlaneBand
-from vehsim.paths import resolve_tyre  # noqa: F401 (callers import it from here)
+from vehsim.paths import is_file, resolve_tyre  # resolve_tyre: callers import it from here
 from vehsim.plant import InitialState
 from vehsim.plugins import create
 from vehsim.road import Road, bundled_roads, load_road
@@ -51,6 +51,8 @@ from vehsim.tyre.models import TyreChoice, TyreModel, resolve_tyre_model
 from vehsim.vehicle import WHEELS, VehicleSpec, load_vehicle
 
 ALIASES = {"speed_kph": "initial.speed_kph"}
+
+MAX_PATH_POINTS = 2_000_000   # of a [track]'s reference path (16 B each)
 
 #: A scenario's name: it names its output directory (runs/<name>), so a plain file name.
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
@@ -126,6 +128,13 @@ class TrackTable:
                                    "body width, checked at load)")
     path_smoothing: float = param(2.0, unit="m", lo=0.0, hi=50.0,
                                   doc="shaped path: weight length of the curvature-rate term")
+
+    def validate(self, source, prefix):
+        length = self.lead_in + (self.laps * 2 * math.pi * self.radius if self.kind == "circle" else self.run_out)
+        if length / self.ds > MAX_PATH_POINTS:
+            raise ConfigError(source, field_path(prefix, "ds"), self.ds,
+                              f"at least {length / MAX_PATH_POINTS:.3g} m for this course: the reference "
+                              f"path ({length:.6g} m) has at most {MAX_PATH_POINTS} points")
 
     def circle_path(self):
         """kind = circle: from ``lead_in`` m before (x0, y0) straight along +x, then ``laps``
@@ -328,10 +337,10 @@ def _apply_overrides(data: dict, overrides: dict[str, Any], source) -> dict:
     data = copy.deepcopy(data)
     for key, value in overrides.items():
         dotted = ALIASES.get(key, key.replace("__", "."))
-        set_path(data, dotted, value)
+        set_path(data, dotted, value, source)
         # A driver that holds the test speed holds the new one too.
         if key == "speed_kph" and data.get("driver", {}).get("options", {}).get("speed_kph") is not None:
-            set_path(data, "driver.options.speed_kph", value)
+            set_path(data, "driver.options.speed_kph", value, source)
     return data
 
 
@@ -395,7 +404,7 @@ def _relative(name: str, source) -> str:
     p = Path(name)
     if source is not None and not p.is_absolute() and p.suffix:
         cand = Path(source).parent / p
-        if cand.exists():
+        if is_file(cand):
             return str(cand)
     return name
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from vehsim.config import field_path, from_mapping, load_toml, merge, param
 from vehsim.errors import ConfigError
-from vehsim.paths import MODELS_DIR
+from vehsim.paths import MODELS_DIR, is_file
 
 WHEELS = ("fl", "fr", "rl", "rr")
 GRAVITY = 9.81  # m/s^2, the value car14.xml uses
@@ -220,10 +220,10 @@ def load_vehicle(name_or_path: str | Path, overrides: dict | None = None,
     path = Path(name_or_path)
     if path.suffix != ".toml":
         path = vehicles_dir() / f"{name_or_path}.toml"
-        if not path.is_file():
+        if not is_file(path):
             raise ConfigError(referrer, "vehicle", str(name_or_path),
                               f"unknown vehicle; known: {', '.join(list_vehicles())}")
-    elif not path.is_file():
+    elif not is_file(path):
         raise ConfigError(referrer, "vehicle", str(name_or_path), "vehicle file not found")
     data = {"source": str(path), **load_toml(path)}
     spec = from_mapping(VehicleSpec, data, path)

@@ -11,6 +11,7 @@ from vehsim.config import from_mapping, param
 from vehsim.drivers.speed_hold import SpeedHold, SpeedHoldOptions
 from vehsim.ecu_api import DriverDemand, PluginContext, SensorFrame
 from vehsim.errors import ConfigError, cut
+from vehsim.paths import is_file
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -36,7 +37,7 @@ def _parquet_columns(path: Path, source, where: str) -> dict[str, np.ndarray]:
 
     try:
         table = pq.read_table(path)
-    except Exception as exc:   # pyarrow raises several kinds for a corrupt file
+    except Exception as exc:  # noqa: BLE001 (pyarrow raises several kinds for a corrupt file)
         raise ConfigError(source, f"{where}.file", str(path),
                           f"a readable Parquet file ({type(exc).__name__}: {cut(str(exc))})") from None
     cols = set(table.column_names)
@@ -70,7 +71,7 @@ def _csv_columns(path: Path, source, where: str) -> dict[str, np.ndarray]:
 
 def _load_trace(path: Path, source, where: str) -> dict[str, np.ndarray]:
     """Trace columns in SI (t [s], swa [rad], torque [N m], brake [bar])."""
-    if not path.is_file():
+    if not is_file(path):
         raise ConfigError(source, f"{where}.file", str(path), "trace file not found")
     read = _parquet_columns if path.suffix.lower() == ".parquet" else _csv_columns
     out = read(path, source, where)
@@ -106,7 +107,7 @@ class ReplayDriver:
     def from_options(cls, options: dict, source=None, where="driver.options") -> "ReplayDriver":
         o = from_mapping(ReplayOptions, options, source, where)
         path = Path(o.file)
-        if not path.is_absolute() and source is not None and (Path(source).parent / path).exists():
+        if not path.is_absolute() and source is not None and is_file(Path(source).parent / path):
             path = Path(source).parent / path
         return cls(o, _load_trace(path, source, where), source, where)
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from vehsim.config import from_mapping, load_toml
 from vehsim.errors import ConfigError
-from vehsim.paths import MODELS_DIR
+from vehsim.paths import MODELS_DIR, is_file
 
 from .geometry import tile
 from .kernel import _query_many, pack
@@ -111,7 +111,7 @@ def load_road(name_or_path: str | Path, referrer: str | Path | None = None) -> R
     s = str(name_or_path)
     is_path = isinstance(name_or_path, Path) or s.endswith(".toml") or "/" in s or "\\" in s
     path = Path(s) if is_path else _roads_dir() / f"{s}.toml"
-    if not path.is_file():
+    if not is_file(path):
         raise ConfigError(referrer if referrer is not None else path, "road", s,
-                          "a road file path or one of: " + ", ".join(bundled_roads()))
+                          "road file not found; a path, or one of: " + ", ".join(bundled_roads()))
     return Road.from_config(load_toml(path), path)

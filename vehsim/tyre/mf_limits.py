@@ -9,12 +9,16 @@ default (:mod:`vehsim.tyre.mfeval_defaults`), as MFeval does.
 
 Ranges (:data:`LIMITS`) span road tyres from a small city car's to a truck's (FNOMIN of
 100 N to 1 MN, radius 0.1 to 2 m); the MF scaling factors (``L*``) lie in [0, 100], those
-that divide or scale the whole force (LFZO, LMUX, LMUY, LCX, LCY, LKX, LKY) above 0.
+that divide or scale the whole force (LFZO, LMUX, LMUY, LCX, LCY, LKX, LKY) above 0. The
+Magic Formula coefficients (PCX1 ... QBZ10, RBY4, Q_FYS3, ...) have no physical range of
+their own; |value| <= 1e6 catches a typo or a unit slip (the largest in MFeval's example
+files is 8.8e4), and no parameter of any kind exceeds 1e9 in SI units.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from typing import NamedTuple
 
 import numpy as np
@@ -73,6 +77,10 @@ LIMITS: dict[str, Limit] = {
     "PKY1": Limit(0.01, 1000.0, "(cornering stiffness / FNOMIN)", magnitude=True),
     **{k: Limit(0.0, 100.0, "(scaling factor)", lo_open=k in _DIVIDING) for k in _SCALING},
 }
+_COEFFICIENT = re.compile(r"[PQRS][A-Z]{1,5}\d{1,2}|Q_[A-Z0-9_]+")
+LIMITS |= {k: Limit(0.0, 1e6, magnitude=True) if _COEFFICIENT.fullmatch(k)
+           else Limit(0.0, 1e9, "(SI units)", magnitude=True)
+           for k, _, _ in PARAMETERS if k not in LIMITS}
 
 
 def check_parameters(path, p: np.ndarray, index: dict[str, int]) -> None:
@@ -89,11 +97,12 @@ def check_parameters(path, p: np.ndarray, index: dict[str, int]) -> None:
     need("FITTYP", lambda v: v in (5, 6, 21, 61, 62), "one of 5, 6, 21, 61, 62")
     for key, limit in LIMITS.items():
         need(key, limit.admits, limit.describe())
-    need("RIM_RADIUS", lambda v: v < value("UNLOADED_RADIUS"), f"below UNLOADED_RADIUS = {value('UNLOADED_RADIUS'):g} m")
+    r0 = value("UNLOADED_RADIUS")
+    need("RIM_RADIUS", lambda v: v < r0, f"below UNLOADED_RADIUS = {r0:g} m")
     for lo, hi in (("FZMIN", "FZMAX"), ("KPUMIN", "KPUMAX"), ("ALPMIN", "ALPMAX"),
                    ("CAMMIN", "CAMMAX"), ("PRESMIN", "PRESMAX")):
-        need(lo, math.isfinite, "a finite number")
-        need(hi, lambda v, vlo=value(lo): v > vlo, f"> {lo} = {value(lo):g}")
+        vlo = value(lo)
+        need(hi, lambda v, vlo=vlo: v > vlo, f"> {lo} = {vlo:g}")
     # the vertical model's quadratic in the deflection needs a real root (bounded by LIMITS)
     top = (value("VERTICAL_STIFFNESS") * value("UNLOADED_RADIUS") / value("FNOMIN")) ** 2 / 4
     need("Q_FZ2", lambda v: v <= top, f"<= (VERTICAL_STIFFNESS*UNLOADED_RADIUS/FNOMIN)^2/4 = {top:.6g}")

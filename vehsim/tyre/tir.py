@@ -220,6 +220,8 @@ def read_tir(path: str | Path) -> TirFile:
         raise ConfigError(path, "file", str(path), "an existing .tir tyre property file") from None
     except OSError as exc:
         raise ConfigError(path, "file", str(path), f"a readable file ({exc.strerror})") from None
+    except ValueError:     # a NUL byte in the name
+        raise ConfigError(path, "file", str(path), "a file name without NUL bytes") from None
     if b"\0" in raw:
         raise ConfigError(path, "file", str(path), "a text file (it holds NUL bytes)")
     text = raw.decode("utf-8", errors="replace")   # bytes that are not UTF-8: harmless in comments
