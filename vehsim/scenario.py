@@ -25,13 +25,14 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from vehsim.actuators import FaultEvent
 from vehsim.calibration import EcuTable, calibration_of, load_calibration
-from vehsim.config import from_mapping, load_toml, param, set_path
+from vehsim.config import check_depth, field_path, from_mapping, load_toml, param, set_path
 from vehsim.ecu_api import Calibration, Track
 from vehsim.ecu_config import (StackSpec, StageSpec, check_rate, expand_stack, resolve_stack,
                                stage_tables, validate_options)
@@ -40,7 +41,7 @@ from vehsim.manoeuvres import iso3888
 from vehsim.manoeuvres.iso3888 import Footprint, max_path_margin
 from vehsim.manoeuvres.iso4138 import circle_path
 from vehsim.metrics import PhasePlaneBand
-from vehsim.paths import resolve_tyre  # noqa: F401 (callers import it from here)
+from vehsim.paths import is_file, resolve_tyre  # resolve_tyre: callers import it from here
 from vehsim.plant import InitialState
 from vehsim.plant.step_limit import check_step
 from vehsim.plugins import create
@@ -51,6 +52,11 @@ from vehsim.tyre.models import TyreChoice, TyreModel, resolve_tyre_model
 from vehsim.vehicle import WHEELS, VehicleSpec, load_vehicle
 
 ALIASES = {"speed_kph": "initial.speed_kph"}
+
+MAX_PATH_POINTS = 2_000_000   # of a [track]'s reference path (16 B each)
+
+#: A scenario's name: it names its output directory (runs/<name>), so a plain file name.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -123,6 +129,13 @@ class TrackTable:
                                    "body width, checked at load)")
     path_smoothing: float = param(2.0, unit="m", lo=0.0, hi=50.0,
                                   doc="shaped path: weight length of the curvature-rate term")
+
+    def validate(self, source, prefix):
+        length = self.lead_in + (self.laps * 2 * math.pi * self.radius if self.kind == "circle" else self.run_out)
+        if length / self.ds > MAX_PATH_POINTS:
+            raise ConfigError(source, field_path(prefix, "ds"), self.ds,
+                              f"at least {length / MAX_PATH_POINTS:.3g} m for this course: the reference "
+                              f"path ({length:.6g} m) has at most {MAX_PATH_POINTS} points")
 
     def circle_path(self):
         """kind = circle: from ``lead_in`` m before (x0, y0) straight along +x, then ``laps``
@@ -254,6 +267,12 @@ class ScenarioFile:
     manoeuvre: ManoeuvreTable = ManoeuvreTable()
     stability_band: StabilityBandTable = StabilityBandTable()
 
+    def validate(self, source, prefix):
+        if not NAME_PATTERN.fullmatch(self.name):
+            raise ConfigError(source, field_path(prefix, "name"), self.name,
+                              "a file name (it names the output directory runs/<name>): 1 to 100 "
+                              "letters, digits, '_', '-' and '.', starting with a letter or digit")
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -319,15 +338,18 @@ def _apply_overrides(data: dict, overrides: dict[str, Any], source) -> dict:
     data = copy.deepcopy(data)
     for key, value in overrides.items():
         dotted = ALIASES.get(key, key.replace("__", "."))
-        set_path(data, dotted, value)
+        set_path(data, dotted, value, source)
         # A driver that holds the test speed holds the new one too.
         if key == "speed_kph" and data.get("driver", {}).get("options", {}).get("speed_kph") is not None:
-            set_path(data, "driver.options.speed_kph", value)
+            set_path(data, "driver.options.speed_kph", value, source)
     return data
 
 
 def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides: Any) -> Scenario:
     """Validate and resolve a scenario table (as read from TOML)."""
+    check_depth(data, source)
+    for key, value in overrides.items():
+        check_depth(value, source, key)
     # A stack file is expanded before the other overrides, so that they can reach into it.
     first = {k: v for k, v in overrides.items() if k == "stack"}
     data = expand_stack(_apply_overrides(data, first, source), source)
@@ -338,7 +360,7 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     f = from_mapping(ScenarioFile, data, source)
     if "driver" in data and "name" not in data["driver"]:
         raise ConfigError(source, "driver.name", None, "required field is missing")
-    vehicle = load_vehicle(_relative(f.vehicle, source), f.vehicle_set, source)
+    vehicle = load_vehicle(_relative(f.vehicle, source), f.vehicle_set, source, "vehicle_set")
     tyre_name = f.tyre.file or vehicle.wheel.tyre
     tyre = MagicFormulaTyre.from_tir(resolve_tyre(_relative(tyre_name, source) if f.tyre.file else tyre_name,
                                                   source))
@@ -347,9 +369,9 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     if isinstance(f.road, str):
         if not f.road.endswith(".toml") and f.road not in bundled_roads():
             raise ConfigError(source, "road", f.road, f"unknown road; bundled: {', '.join(bundled_roads())}")
-        road = load_road(_relative(f.road, source) if f.road.endswith(".toml") else f.road)
+        road = load_road(_relative(f.road, source) if f.road.endswith(".toml") else f.road, source)
     elif isinstance(f.road, dict):
-        road = Road.from_config(f.road, source)
+        road = Road.from_config(f.road, source, field_prefix="road")
     else:
         raise ConfigError(source, "road", f.road, "a road name, a .toml path, or an inline table")
     sensors = load_sensor_spec(f.sensors, source)
@@ -384,7 +406,7 @@ def _relative(name: str, source) -> str:
     p = Path(name)
     if source is not None and not p.is_absolute() and p.suffix:
         cand = Path(source).parent / p
-        if cand.exists():
+        if is_file(cand):
             return str(cand)
     return name
 
