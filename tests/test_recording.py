@@ -74,10 +74,15 @@ def test_only_a_large_record_streams():
 
 
 _PEAK = """
-import resource, sys, vehsim
-sc = vehsim.load_scenario(sys.argv[1], duration=float(sys.argv[2]), speed_kph=80.0, **{"output.rrd": False})
-vehsim.run(sc, sys.argv[3], record=sys.argv[4])
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)      # kB
+import sys, vehsim
+from pathlib import Path
+def scenario(duration):
+    return vehsim.load_scenario(sys.argv[1], duration=duration, speed_kph=80.0, **{"output.rrd": False})
+vehsim.run(scenario(0.1), sys.argv[3] + "_warm", record=sys.argv[4])   # imports, JIT: not the run's
+Path("/proc/self/clear_refs").write_text("5")                         # reset the peak (VmHWM)
+vehsim.run(scenario(float(sys.argv[2])), sys.argv[3], record=sys.argv[4])
+status = dict(line.split(":", 1) for line in Path("/proc/self/status").read_text().splitlines())
+print(status["VmHWM"].split()[0])      # kB
 """
 
 
@@ -103,3 +108,16 @@ def test_a_long_runs_recording_rate_is_capped():
     assert recording_rate(np.arange(0, 20.0, 0.001), 200.0) == 200.0
     hour = np.arange(0, 3600.0, 0.001)
     assert recording_rate(hour, 200.0) == pytest.approx(MAX_RECORDING_SAMPLES / 3600.0, rel=1e-3)
+
+
+def test_a_record_the_disk_cannot_hold_is_refused_before_the_run(tmp_path, monkeypatch):
+    from collections import namedtuple
+
+    from vehsim.errors import ConfigError
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr("vehsim.recording.shutil.disk_usage", lambda p: usage(10**9, 10**9 - 10**6, 10**6))
+    monkeypatch.setattr(recording, "CHUNK_SECONDS", 1.0)
+    sc = vehsim.load_scenario(SCENARIOS / "straight_coast.toml", duration=5.0)
+    with pytest.raises(ConfigError) as err:
+        simulate(sc, record="disk", store_dir=tmp_path)
+    assert err.value.field == "duration" and "GB on disk" in str(err.value)

@@ -58,11 +58,19 @@ class ColumnStore(MutableMapping):
         self._cleanup = weakref.finalize(self, shutil.rmtree, str(self.directory), True) if owned else None
 
     @classmethod
-    def temporary(cls, n_rows: int, parent: Path | None = None) -> ColumnStore:
+    def temporary(cls, n_rows: int, n_columns: int, parent: Path | None = None, *, source=None,
+                  duration: float = 0.0) -> ColumnStore:
         """A store in a new directory (in ``parent``, else the system's temporary directory),
-        deleted with the store."""
+        deleted with the store. A ConfigError naming ``duration`` if the disk there cannot
+        hold the record (``n_columns`` channels; the written Parquet needs less again)."""
         if parent is not None:
             Path(parent).mkdir(parents=True, exist_ok=True)
+        where = Path(parent) if parent is not None else Path(tempfile.gettempdir())
+        need, free = n_rows * n_columns * 8, shutil.disk_usage(where).free
+        if need > free:
+            raise ConfigError(source, "duration", duration,
+                              f"the record of this run needs {need / 1e9:.1f} GB on disk while it runs; "
+                              f"{free / 1e9:.1f} GB are free in {where}: a shorter duration, or more space")
         return cls(Path(tempfile.mkdtemp(prefix=".recording.", dir=parent)), n_rows, owned=True)
 
     def append(self, chunk: dict[str, np.ndarray]) -> None:

@@ -40,6 +40,7 @@ from vehsim.errors import ConfigError
 from vehsim.manoeuvres import iso3888
 from vehsim.manoeuvres.iso3888 import Footprint, max_path_margin
 from vehsim.manoeuvres.iso4138 import circle_path
+from vehsim.manoeuvres.loop import ISO3888_1_LENGTH, dlc_loop_path, lap_length
 from vehsim.metrics import PhasePlaneBand
 from vehsim.paths import is_file, resolve_tyre  # resolve_tyre: callers import it from here
 from vehsim.plant import InitialState
@@ -105,10 +106,13 @@ class TrackTable:
     ``kind``: none, iso3888_1 (double lane change), iso3888_2 (obstacle avoidance); the entry
     of section 1 at world (x0, y0), approach along +x (``vehsim.manoeuvres.iso3888``). The
     reference path (the layout's centre line) runs from ``lead_in`` m before the entry to
-    ``run_out`` m after the exit, every ``ds`` m.
+    ``run_out`` m after the exit, every ``ds`` m. ``circle``: ISO 4138 constant radius;
+    ``dlc_loop``: a closed stadium with an ISO 3888-1 double lane change on each straight
+    and half turns of ``radius``, for ``laps`` laps (soak runs; :mod:`vehsim.manoeuvres.loop`;
+    no cones are evaluated).
     """
 
-    kind: str = param("none", choices=("none", "iso3888_1", "iso3888_2", "circle"))
+    kind: str = param("none", choices=("none", "iso3888_1", "iso3888_2", "circle", "dlc_loop"))
     x0: float = param(0.0, unit="m")
     y0: float = param(0.0, unit="m")
     to_left: bool = param(True, doc="lane change to the left (false mirrors the course)")
@@ -118,8 +122,9 @@ class TrackTable:
     run_out: float = param(100.0, unit="m", lo=0.0, hi=10000.0)
     ds: float = param(0.25, unit="m", lo=0.01, hi=10.0)
     radius: float = param(100.0, unit="m", lo=5.0, hi=10000.0,
-                          doc="circle: radius of the circular path (ISO 4138 constant radius)")
-    laps: int = param(3, lo=1, hi=1000, doc="circle: laps of the path")
+                          doc="circle: radius of the circular path (ISO 4138 constant radius); "
+                              "dlc_loop: of the loop's half turns")
+    laps: int = param(3, lo=1, hi=1000, doc="circle, dlc_loop: laps of the path")
     path: str = param("centre", choices=("centre", "shaped"),
                       doc="reference path: the gate centres joined by half-cosines, or the "
                           "minimum-curvature path that keeps the body inside the gates")
@@ -132,6 +137,8 @@ class TrackTable:
 
     def validate(self, source, prefix):
         length = self.lead_in + (self.laps * 2 * math.pi * self.radius if self.kind == "circle" else self.run_out)
+        if self.kind == "dlc_loop":
+            length = self.laps * lap_length(self.lead_in + ISO3888_1_LENGTH + self.run_out, self.radius)
         if length / self.ds > MAX_PATH_POINTS:
             raise ConfigError(source, field_path(prefix, "ds"), self.ds,
                               f"at least {length / MAX_PATH_POINTS:.3g} m for this course: the reference "
@@ -171,7 +178,7 @@ class TrackTable:
 
     def layout(self, vehicle: VehicleSpec):
         """The TrackLayout (None for kind = none)."""
-        if self.kind in ("none", "circle"):      # a circle has no cones
+        if self.kind in ("none", "circle", "dlc_loop"):      # no cones to evaluate
             return None
         build = iso3888.iso3888_1 if self.kind == "iso3888_1" else iso3888.iso3888_2
         kw = {} if self.lane_offset is None else {"lane_offset": self.lane_offset}
@@ -322,6 +329,12 @@ class Scenario:
     def _build_track(self) -> Track:
         if self.file.track.kind == "circle":
             return Track(path=self.file.track.circle_path())
+        if self.file.track.kind == "dlc_loop":
+            tr = self.file.track
+            dlc = iso3888.iso3888_1(self.vehicle.body.width, x0=tr.x0 + tr.lead_in, y0=tr.y0,
+                                    **({} if tr.lane_offset is None else {"lane_offset": tr.lane_offset}))
+            return Track(path=dlc_loop_path(dlc.reference_path(tr.ds, tr.lead_in, tr.run_out),
+                                            tr.radius, tr.laps, tr.ds))
         lay = self.track_layout()
         if lay is None:
             return Track()

@@ -84,9 +84,11 @@ def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto"
     sensors = SensorSuite(scenario.sensors, dt, f.seed)
     # a chunk of rows, plus the rows before it the sensors may still read (lags)
     keep = min(sensors.lookback, n)
-    chunk = chunk_steps(n, ch.N_TRUTH + len(sensors.names) + ECU_COLUMNS_ALLOWANCE, dt, record)
+    n_columns = ch.N_TRUTH + len(sensors.names) + ECU_COLUMNS_ALLOWANCE
+    chunk = chunk_steps(n, n_columns, dt, record)
     rec_rows = n if chunk == n else chunk + keep
-    store = None if chunk == n else ColumnStore.temporary(n, store_dir)
+    store = None if chunk == n else ColumnStore.temporary(n, n_columns, store_dir, source=scenario.source,
+                                                          duration=f.duration)
     ecu = EcuStack(scenario, dt, rec_rows)
     status, failure = "ok", None
     try:
