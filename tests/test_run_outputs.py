@@ -159,3 +159,22 @@ def test_sigint_and_sigterm_end_the_run_as_failed_and_write_it(tmp_path, signum,
     t = pq.read_table(out / "timeseries.parquet").column("t").to_numpy()
     # stopped at the next ECU tick after the signal: the record ends at the failure time
     assert 0.0 <= t[-1] < 600.0 and abs(t[-1] - m["failure"]["time"]) < 0.02
+
+
+def test_sigkill_while_writing_leaves_nothing_under_the_final_names(tmp_path):
+    """Killed (SIGKILL: no handler runs) as soon as the first temporary output appears: the
+    directory has no output under a final name, and the next run there clears the rest."""
+    out = tmp_path / "r"
+    proc = subprocess.Popen([sys.executable, "-m", "vehsim.cli", "run", "straight_coast", "--out", str(out),
+                             "--duration", "60", "--quiet"], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline and proc.poll() is None:
+        if out.is_dir() and list(out.glob(".*.tmp")):
+            proc.kill()
+            break
+        time.sleep(0.005)
+    proc.wait(timeout=60)
+    assert proc.returncode == -signal.SIGKILL, "the run finished before a temporary file was seen"
+    assert not [p.name for p in out.iterdir() if not p.name.startswith(".")]
+    vehsim.run(_scenario(), out)
+    _assert_complete(out)
