@@ -3,12 +3,23 @@
 from __future__ import annotations
 
 import math
+import os
+import sys
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from vehsim.ecu_api import (ActuatorCommand, DriverDemand, Input, RateOptions, SensorFrame, Signal,
-                            param)
+from vehsim.ecu_api import (
+    ActuatorCommand,
+    ChassisDemand,
+    DriverDemand,
+    Input,
+    RateOptions,
+    SensorFrame,
+    Signal,
+    param,
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -29,15 +40,25 @@ class _Layer:
         pass
 
 
-class NanTorque(_Layer):
-    """Commands NaN wheel torque from ``at`` on: the plant must diverge and be stopped."""
+@dataclass(frozen=True, kw_only=True)
+class TorqueOptions(TimedOptions):
+    value: float = param(math.nan, unit="N m", finite=False, doc="the torque commanded from ``at`` on (NaN, inf "
+                                                   "or finite; a TOML float may be nan or inf)")
+    wheels: int = param(4, lo=0, hi=8, doc="length of the torque array")
 
-    def __init__(self, options: TimedOptions = TimedOptions()):
-        self.rate_hz, self.t_nan = options.rate_hz, options.at
+
+class NanTorque(_Layer):
+    """Commands ``value`` (NaN by default) on ``wheels`` wheels from ``at`` on: the stack must
+    refuse a non-finite or misshapen command; a huge finite one must make the plant diverge."""
+
+    Options = TorqueOptions
+
+    def __init__(self, options: TorqueOptions = TorqueOptions()):
+        self.rate_hz, self.options = options.rate_hz, options
 
     def update(self, t, sensors, inputs, upstream, demand):
-        value = math.nan if t >= self.t_nan else 0.0
-        return ActuatorCommand(torque=np.full(4, value)), {}
+        o = self.options
+        return ActuatorCommand(torque=np.full(o.wheels, o.value if t >= o.at else 0.0)), {}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -198,3 +219,167 @@ class ThreeWheels(_Layer):
 
     def update(self, t, sensors, inputs, upstream, demand):
         return ActuatorCommand(torque=np.zeros(3)), {}
+
+
+# ---- plug-ins that misbehave outside update(), or do what a plug-in must not -----------------
+
+@dataclass(frozen=True, kw_only=True)
+class FaultOptions(TimedOptions):
+    fault: str = param("raise", choices=("raise", "none", "exit", "interrupt", "sleep", "spin",
+                                         "nan", "string"),
+                       doc="what update() does from ``at`` on")
+    where: str = param("update", choices=("init", "reset", "update"), doc="where the fault is")
+
+
+def _misbehave(fault: str) -> None:
+    if fault == "raise":
+        raise RuntimeError("plug-in exploded on purpose")
+    if fault == "exit":
+        sys.exit(3)
+    if fault == "interrupt":
+        raise KeyboardInterrupt
+    if fault == "sleep":
+        time.sleep(3600.0)
+    if fault == "spin":
+        while True:         # pure Python: interrupted at a bytecode boundary
+            pass
+
+
+class Faulty:
+    """An estimator (publishes ``x`` = t) that misbehaves as ``fault`` says in __init__,
+    reset or update (from ``at`` on); in update, ``none`` returns None."""
+
+    Options = FaultOptions
+    INPUTS = ()
+    OUTPUTS = (Signal("x", "s", "the time of the update"),)
+    SIGNALS = ()
+
+    def __init__(self, options: FaultOptions = FaultOptions()):
+        self.rate_hz, self.options = options.rate_hz, options
+        if options.where == "init":
+            _misbehave(options.fault)
+
+    def reset(self, ctx):
+        if self.options.where == "reset":
+            _misbehave(self.options.fault)
+
+    def update(self, t, sensors, inputs, last_command):
+        o = self.options
+        if o.where == "update" and t >= o.at:
+            if o.fault == "none":
+                return None
+            _misbehave(o.fault)
+        return {"x": t}
+
+
+class FaultyLayer(_Layer):
+    """A layer commanding zero torque that misbehaves in update from ``at`` on (``fault`` as
+    :class:`Faulty`; ``string``: a steer angle that is not a number)."""
+
+    Options = FaultOptions
+
+    def __init__(self, options: FaultOptions = FaultOptions()):
+        self.rate_hz, self.options = options.rate_hz, options
+
+    def update(self, t, sensors, inputs, upstream, demand):
+        if t >= self.options.at:
+            if self.options.fault == "string":
+                return ActuatorCommand(steer_front="left"), {}
+            _misbehave(self.options.fault)
+        return ActuatorCommand(), {}
+
+
+class NanBound:
+    """An upper controller whose torque bound is NaN from ``at`` on (over even_allocation)."""
+
+    Options = TimedOptions
+    INPUTS = ()
+    SIGNALS = ()
+    ACCEPTS = (DriverDemand,)
+    PRODUCES = ChassisDemand
+
+    def __init__(self, options: TimedOptions = TimedOptions()):
+        self.rate_hz, self.at = options.rate_hz, options.at
+
+    def reset(self, ctx):
+        pass
+
+    def update(self, t, sensors, inputs, upstream, demand):
+        bound = np.array([math.inf, math.inf, math.nan if t >= self.at else math.inf, math.inf])
+        return ChassisDemand(torque_max=bound), {}
+
+
+@dataclass(frozen=True, kw_only=True)
+class BadRateOptions:
+    rate: str = param("fast", choices=("fast", "zero", "nan", "inf", "negative", "missing", "odd"),
+                      doc="the rate_hz the plug-in declares: a string, 0, NaN, inf, -100 Hz, "
+                          "none, 300 Hz (not a whole number of 1 ms steps)")
+
+
+class BadRate:
+    """A layer whose rate_hz is not one it can run at (its options do not declare one, so
+    only the built plug-in can tell)."""
+
+    Options = BadRateOptions
+    INPUTS = ()
+    SIGNALS = ()
+    ACCEPTS = (DriverDemand,)
+    PRODUCES = ActuatorCommand
+    _RATES = {"fast": "fast", "zero": 0.0, "nan": math.nan, "inf": math.inf, "negative": -100.0,
+              "odd": 300.0}
+
+    def __init__(self, options: BadRateOptions = BadRateOptions()):
+        if options.rate != "missing":
+            self.rate_hz = self._RATES[options.rate]
+
+    def reset(self, ctx):
+        pass
+
+    def update(self, t, sensors, inputs, upstream, demand):
+        return ActuatorCommand(), {}
+
+
+@dataclass(frozen=True, kw_only=True)
+class LooseRateOptions:
+    rate_hz: float = 100.0      # no range declared: the loader's own rate check must hold
+
+
+class LooseRate(BadRate):
+    Options = LooseRateOptions
+
+    def __init__(self, options: LooseRateOptions = LooseRateOptions()):
+        self.rate_hz = options.rate_hz
+
+
+class FaultyDriver:
+    """A driver asking nothing, that misbehaves as ``fault`` says; ``nan``: a NaN torque demand."""
+
+    Options = FaultOptions
+
+    def __init__(self, options: FaultOptions = FaultOptions()):
+        self.rate_hz, self.options = options.rate_hz, options
+        if options.where == "init":
+            _misbehave(options.fault)
+
+    def reset(self, ctx):
+        if self.options.where == "reset":
+            _misbehave(self.options.fault)
+
+    def update(self, t, sensors):
+        if self.options.where == "update" and t >= self.options.at:
+            if self.options.fault == "nan":
+                return DriverDemand(torque=math.nan)
+            _misbehave(self.options.fault)
+        return DriverDemand()
+
+
+def not_a_class(**options):
+    """A function a scenario might name as a plug-in: it must never be called."""
+    open(os.environ["VEHSIM_TEST_MARKER"], "w").close()
+
+
+class NotAPlugin:
+    """A class without the plug-in protocol: it must never be instantiated."""
+
+    def __init__(self, **options):
+        open(os.environ["VEHSIM_TEST_MARKER"], "w").close()

@@ -21,8 +21,9 @@ def _run(tmp_path, controller: str, **options):
 def test_nan_torque_stops_the_run_and_keeps_the_data(tmp_path):
     res = _run(tmp_path, "plugins_for_tests:NanTorque", at=0.5)
     assert res.status == "failed"
-    assert "not finite" in res.failure["cause"]  # NaN torque -> non-finite acceleration
-    assert 0.5 <= res.failure["time"] < 0.52  # acts one step after the command
+    # refused where the plug-in hands it over, named, before the car ever sees it
+    assert "'nan_torque'" in res.failure["cause"] and "torque_fl = nan" in res.failure["cause"]
+    assert abs(res.failure["time"] - 0.5) < 1e-9
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert metrics["status"] == "failed" and metrics["failure"]["cause"] == res.failure["cause"]
     table = pq.read_table(tmp_path / "run" / "timeseries.parquet")

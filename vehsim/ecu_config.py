@@ -27,9 +27,10 @@ ActuatorCommand). Each error names the file and the field. The single ``[estimat
 
 from __future__ import annotations
 
+import math
+import numbers
 import re
 from dataclasses import dataclass, field
-
 from pathlib import Path
 
 from vehsim.config import from_mapping, load_toml, param
@@ -37,6 +38,7 @@ from vehsim.ecu_api import ActuatorCommand, DriverDemand, Input, Signal
 from vehsim.errors import ConfigError
 from vehsim.paths import SCENARIOS_DIR
 from vehsim.plugins import create, plugin_class
+from vehsim.watchdog import DEFAULT_CALL_TIMEOUT
 
 _ID = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -49,6 +51,9 @@ class StageSpec:
     id: str | None = param(None, doc="channel prefix (est.<id>.*, ctrl.<id>.*); default the name")
     options: dict = field(default_factory=dict)
     inputs: dict = field(default_factory=dict)
+    call_timeout: float = param(DEFAULT_CALL_TIMEOUT, unit="s", lo=0.01, hi=86400.0,
+                                doc="time limit of each call of the plug-in (build, reset, update): "
+                                    "a call still running after it makes the run a failed one")
 
 
 @dataclass(frozen=True)
@@ -66,6 +71,7 @@ class Stage:
     options: dict
     bindings: dict[str, tuple[str, str]]
     where: str
+    call_timeout: float = DEFAULT_CALL_TIMEOUT
 
     def create(self, source):
         return create(self.kind, self.name, self.options, source, f"{self.where}.options")
@@ -83,7 +89,8 @@ class StackSpec:
         """For metrics.json: each stage's id, plug-in name, options and bindings."""
         def one(s: Stage) -> dict:
             return {"id": s.id, "name": s.name, "options": s.options,
-                    "inputs": {k: f"{p}.{o}" for k, (p, o) in s.bindings.items()}}
+                    "inputs": {k: f"{p}.{o}" for k, (p, o) in s.bindings.items()},
+                    "call_timeout": s.call_timeout}
         return {"file": self.file, "estimators": [one(s) for s in self.estimators],
                 "controllers": [one(s) for s in self.controllers]}
 
@@ -181,17 +188,9 @@ def _outputs(cls) -> dict[str, Signal]:
     return {s.name: s for s in getattr(cls, "OUTPUTS", ())}
 
 
-def _check_declared(kind: str, cls, where: str, source) -> None:
-    """A plug-in class declares typed options, its outputs (estimators) or what it takes and
-    produces (layers), and channel names that are unique."""
-    needed = ("OUTPUTS",) if kind == "estimator" else ("ACCEPTS", "PRODUCES")
-    missing = [a for a in needed if not hasattr(cls, a)]
-    if getattr(cls, "Options", None) is None and not hasattr(cls, "from_options"):
-        missing.append("Options (a frozen dataclass of param() fields)")
-    if missing:
-        raise ConfigError(source, f"{where}.name", cls.__name__,
-                          f"not a vehsim {kind} plug-in: declare {', '.join(missing)} "
-                          f"(see vehsim.ecu_api)")
+def _check_channels(kind: str, cls, where: str, source) -> None:
+    """A plug-in class (its declarations checked by plugin_class) declares channel names that
+    are unique."""
     names = [c for s in tuple(getattr(cls, "OUTPUTS", ())) + tuple(getattr(cls, "SIGNALS", ()))
              for c in s.channel_names()]
     if kind == "controller":
@@ -298,6 +297,7 @@ def resolve_stack(estimators: list[tuple[str, StageSpec]], controllers: list[tup
     classes = []
     for kind, entries in (("estimator", estimators), ("controller", controllers)):
         for where, spec in entries:
+            cls = plugin_class(kind, spec.name, source, f"{where}.name")
             sid = spec.id if spec.id is not None else default_id(spec.name)
             if not _ID.match(sid):
                 raise ConfigError(source, f"{where}.id", sid,
@@ -305,33 +305,60 @@ def resolve_stack(estimators: list[tuple[str, StageSpec]], controllers: list[tup
             if sid in seen:
                 raise ConfigError(source, f"{where}.id", sid, f"already the id of {seen[sid]}")
             seen[sid] = where
-            cls = plugin_class(kind, spec.name, source, f"{where}.name")
-            _check_declared(kind, cls, where, source)
+            _check_channels(kind, cls, where, source)
             classes.append((kind, where, spec, sid, cls))
     producers = {sid: cls for kind, _, _, sid, cls in classes if kind == "estimator"}
     stages = {"estimator": [], "controller": []}
     for kind, where, spec, sid, cls in classes:
         bindings = _bind(sid, where, tuple(getattr(cls, "INPUTS", ())), spec.inputs, producers, source)
-        stages[kind].append(Stage(kind, sid, spec.name, cls, dict(spec.options), bindings, where))
+        stages[kind].append(Stage(kind, sid, spec.name, cls, dict(spec.options), bindings, where,
+                                  spec.call_timeout))
     _check_chain(stages["controller"], source)
     return StackSpec(tuple(_dependency_order(stages["estimator"], source)), tuple(stages["controller"]),
                      stack_file)
 
 
 def validate_options(stack: StackSpec, source, dt: float) -> None:
-    """Build every plug-in once: bad options fail at load, naming the field; so does a rate
-    whose period is not a whole number of physics steps of ``dt`` [s]."""
+    """Check every stage's options and rate at load, without building it (its code runs in
+    the run, where a failure is a failed run)."""
     for s in stack.estimators + stack.controllers:
-        check_rate(s.create(source), dt, source, f"{s.where}.options.rate_hz")
+        validate_plugin(s.kind, s.name, s.options, source, s.where, dt)
 
 
-def check_rate(plugin, dt: float, source, where: str) -> None:
-    """ConfigError unless 1 / (rate_hz dt) is a whole number >= 1 (a plug-in runs every that
-    many physics steps; a rate that would be rounded is an error, not a silent change)."""
-    rate = float(plugin.rate_hz)
+def validate_plugin(kind: str, name: str, options, source, where: str, dt: float):
+    """The validated ``Options`` of plug-in ``name`` (``where``: its table, ``driver`` or
+    ``estimators[1]``): a plug-in class (never anything else, and nothing is called but
+    its options' checks), valid options, and a rate the physics step ``dt`` [s] divides."""
+    cls = plugin_class(kind, name, source, f"{where}.name")
+    opts = from_mapping(cls.Options, options, source, f"{where}.options")
+    rate = getattr(opts, "rate_hz", None)
+    problem = None if rate is None else rate_problem(rate, dt)
+    if problem:
+        raise ConfigError(source, f"{where}.options.rate_hz", rate, problem)
+    return opts
+
+
+def rate_problem(rate, dt: float) -> str | None:
+    """Why ``rate`` [Hz] cannot be a plug-in's update rate with physics steps of ``dt`` [s]
+    (None: it can): a number > 0 whose period 1 / (rate dt) steps is a whole number >= 1 (a
+    plug-in runs every that many steps; a rate that would be rounded is an error, not a
+    silent change)."""
+    if isinstance(rate, bool) or not isinstance(rate, numbers.Real):
+        return "rate_hz must be a number [Hz]"
+    rate = float(rate)
+    if not math.isfinite(rate) or rate <= 0.0:
+        return f"rate_hz must be a finite number > 0 [Hz], at most {1.0 / dt:g} Hz"
     steps = 1.0 / (rate * dt)
     if steps < 1.0 - 1e-9 or abs(steps - round(steps)) > 1e-6 * steps:
         near = sorted({1.0 / (max(round(steps), 1) * dt), 1.0 / ((max(round(steps), 1) + 1) * dt)})
-        raise ConfigError(source, where, rate,
-                          f"the period must be a whole number of physics steps (plant.dt = {dt:g} s): "
-                          f"e.g. {' or '.join(f'{r:g}' for r in near)} Hz, at most {1.0 / dt:g} Hz")
+        return (f"the period must be a whole number of physics steps (plant.dt = {dt:g} s): "
+                f"e.g. {' or '.join(f'{r:g}' for r in near)} Hz, at most {1.0 / dt:g} Hz")
+    return None
+
+
+def check_rate(plugin, dt: float, source, where: str) -> None:
+    """ConfigError unless a built plug-in's ``rate_hz`` is one it can run at (:func:`rate_problem`)."""
+    rate = getattr(plugin, "rate_hz", None)
+    problem = rate_problem(rate, dt)
+    if problem:
+        raise ConfigError(source, where, rate, problem)

@@ -8,6 +8,12 @@ the actuators. Everything a plug-in returns is recorded when it updates and held
 (``driver.*``, ``est.<id>.*``, ``ctrl.<id>.*``, ``cmd.*``), with each ECU plug-in's compute
 time per update (``ecu.<id>.compute_us``, wall clock: the one kind of channel that differs
 between two runs of the same scenario).
+
+What a plug-in hands over is checked where it does: a demand or command must be finite and
+its per-wheel arrays of shape (4,), an estimator's values its declared ones. A plug-in that
+raises (anything, KeyboardInterrupt and SystemExit included), returns something else, hangs
+past its ``call_timeout`` or has a rate it cannot run at stops the run with a
+:class:`PluginError` naming it; the run is then a failed run that keeps what was recorded.
 """
 
 from __future__ import annotations
@@ -15,12 +21,24 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from vehsim.ecu_api import (SENSOR_GROUPS, ActuatorCommand, ChassisDemand, DriverDemand, Inputs,
-                            PluginContext, SensorFrame, Signal)
+from vehsim.ecu_api import (
+    SENSOR_GROUPS,
+    ActuatorCommand,
+    ChassisDemand,
+    DriverDemand,
+    Inputs,
+    PluginContext,
+    SensorFrame,
+    Signal,
+)
+from vehsim.ecu_config import rate_problem
+from vehsim.errors import ConfigError
+from vehsim.watchdog import DEFAULT_CALL_TIMEOUT, CallTimeout, Watchdog
 
 COMPUTE_CHANNEL = "compute_us"
 
@@ -77,6 +95,9 @@ def _layout(signals: tuple[Signal, ...]) -> tuple[tuple[str, ...], list[tuple[st
 
 def _fill(row: np.ndarray, values, slots, who: str) -> None:
     """Write a plug-in's returned mapping into ``row`` by its declared layout."""
+    if type(values) is not dict and not isinstance(values, Mapping):
+        raise PluginError(f"{who} returned {type(values).__name__}, not a mapping {{name: value}} of "
+                          f"its declared OUTPUTS and SIGNALS")
     try:
         if len(values) != len(slots):
             extra = sorted(set(values) - {n for n, _, _ in slots})
@@ -110,6 +131,7 @@ class _Unit:
     inputs: Inputs
     label: str
     fresh: np.ndarray       # sensor groups sampled since this plug-in's last update
+    limit: int              # ns a call may take (its stage's call_timeout)
     accumulate: bool = True  # False when it runs at every tick: the tick's flags are its own
 
     def frame_for(self, frame: SensorFrame) -> SensorFrame:
@@ -131,26 +153,136 @@ def frame_since_last_update(frame: SensorFrame, fresh_since: np.ndarray) -> Sens
 
 # the per-wheel arrays of the outputs layers return, checked for shape (4,)
 _WHEEL_ARRAYS = {ActuatorCommand: ("torque", "brake_pressure"), ChassisDemand: ("torque_min", "torque_max")}
+# those not among the recorded channels (checked with them): bounds, infinite for none, never NaN
+_BOUNDS = ("torque_min", "torque_max")
 
 
 def _every(rate_hz: float, dt: float) -> int:
     return max(int(round(1.0 / (rate_hz * dt))), 1)
 
 
+def _detail(exc: BaseException) -> str:
+    text = str(exc)
+    return f": {text}" if text else ""
+
+
+def _write_checked(output, row: np.ndarray, who: str) -> None:
+    """``output.write(row)`` (a demand or command handed over to the next stage), refused
+    unless every channel is a finite number: a NaN would otherwise surface later as the
+    plant's "bad acceleration", far from the plug-in that made it. Costs a sum, not a
+    per-value test, when all is well."""
+    kind = type(output).__name__
+    try:
+        output.write(row)
+    except (TypeError, ValueError) as exc:
+        raise PluginError(f"{who} returned a {kind} with a value that is not a number: {exc}") from None
+    values = row[:len(output.CHANNELS)].tolist()
+    total = sum(values)
+    if total - total != 0.0:        # a NaN or an Inf (or finite values overflowing the sum)
+        for name, v in zip(output.CHANNELS, values):
+            if not math.isfinite(v):
+                raise PluginError(f"{who} returned {kind}.{name} = {v}: a {kind} must be finite")
+
+
+def _check_wheel_arrays(output, who: str) -> None:
+    """The per-wheel arrays of a layer's output: shape (4,) (never broadcast), and torque
+    bounds without NaN (they may be infinite: no bound)."""
+    kind = type(output).__name__
+    for name in _WHEEL_ARRAYS.get(type(output), ()):
+        v = getattr(output, name)
+        if np.shape(v) != (4,):
+            raise PluginError(f"{who} returned {kind}.{name} of shape {np.shape(v)}, not (4,) "
+                              f"(fl fr rl rr)")
+        if name in _BOUNDS:
+            try:
+                bad = math.isnan(sum(np.asarray(v, float).tolist())) and np.isnan(np.asarray(v, float)).any()
+            except (TypeError, ValueError):
+                bad = True
+            if bad:
+                raise PluginError(f"{who} returned {kind}.{name} = {list(v)}: a bound is a number "
+                                  f"or +-inf, never NaN")
+
+
 class EcuStack:
-    """The driver and the scenario's ECU stack, instantiated fresh for one run."""
+    """The driver and the scenario's ECU stack, built fresh for one run by :meth:`reset`.
+
+    Every call into plug-in code (building it, ``reset``, ``update``) is watched: whatever
+    it raises (KeyboardInterrupt and SystemExit included) and a call still running after its
+    stage's ``call_timeout`` become a :class:`PluginError` naming the plug-in, which the run
+    turns into a failed run that keeps what was recorded. The watchdog (SIGALRM, main thread
+    only: see :mod:`vehsim.watchdog`) runs from :meth:`reset` to :meth:`close`.
+    """
 
     def __init__(self, scenario, dt: float, n_steps: int):
+        self.scenario, self.dt, self.n_steps = scenario, dt, n_steps
+        self._watch = Watchdog()
+        # until reset() builds the stack: nothing due, nothing recorded
+        self.driver = None
+        self.driver_every = self.tick_every = 1
+        self.driver_log = SignalLog("driver", DriverDemand.CHANNELS, 1)
+        self.cmd_log = SignalLog("cmd", ActuatorCommand.CHANNELS, 1)
+        self.estimators: list[tuple[_Unit, list[tuple[int | slice, int, bool]]]] = []
+        self.layers: list[_Unit] = []
+        self._outputs: list[object] = []
+        self._contexts: list[tuple[str, int, object, PluginContext]] = []
+        #: unit of every ECU-side channel this stack records (the channel contract's plug-in part)
+        self.units: dict[str, str] = {f"driver.{n}": u for n, u in zip(DriverDemand.CHANNELS, DriverDemand.UNITS)}
+        self.units |= {f"cmd.{n}": u for n, u in zip(ActuatorCommand.CHANNELS, ActuatorCommand.UNITS)}
+        self.demand = DriverDemand()
+        self.command = ActuatorCommand()
+
+    def reset(self) -> None:
+        """Build every plug-in fresh and reset it with its context. A PluginError names the
+        plug-in that raised, hung or has a rate it cannot run at; a ConfigError is a
+        plug-in's own options check (a replay driver's trace file)."""
+        self._watch.start()
+        try:
+            self._build()
+            for label, limit, plugin, ctx in self._contexts:
+                self._call(f"{label} reset", limit, plugin.reset, ctx)
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        """End the watch (stop the watchdog, restore the SIGALRM handler); idempotent."""
+        self._watch.stop()
+
+    def __enter__(self) -> EcuStack:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _create(self, label: str, limit: int, make):
+        """A plug-in built by ``make()`` (watched) and its period in physics steps."""
+        try:
+            plugin, _ = self._call(f"{label} build", limit, make)
+        except PluginError as exc:
+            if isinstance(exc.__cause__, ConfigError):     # its own options check: bad input
+                raise exc.__cause__ from None
+            raise
+        if not hasattr(plugin, "rate_hz"):
+            raise PluginError(f"{label} has no rate_hz (its update rate [Hz])")
+        problem = rate_problem(plugin.rate_hz, self.dt)
+        if problem:
+            raise PluginError(f"{label}: rate_hz = {plugin.rate_hz!r}: {problem}")
+        return plugin, _every(plugin.rate_hz, self.dt)
+
+    def _build(self) -> None:
+        scenario, dt, n_steps = self.scenario, self.dt, self.n_steps
         stack = scenario.stack
-        self.dt = dt
-        self.driver = scenario.driver()
-        self.driver_every = _every(self.driver.rate_hz, dt)
+        spec = scenario.file.driver
+        self._driver_label = f"driver '{spec.name}'"
+        # the [driver] table has no call_timeout of its own (yet): the default
+        self._driver_limit = int(getattr(spec, "call_timeout", DEFAULT_CALL_TIMEOUT) * 1e9)
+        self.driver, self.driver_every = self._create(self._driver_label, self._driver_limit,
+                                                      scenario.driver)
         self.driver_log = SignalLog("driver", DriverDemand.CHANNELS, n_steps // self.driver_every + 1)
         self._driver_fresh = np.zeros(len(SENSOR_GROUPS), bool)
-        self._driver_label = f"driver '{scenario.file.driver.name}'"
         seed = scenario.file.seed
         # Each plug-in gets its own copy of the course: none can change another's.
-        self._contexts = [(self._driver_label, self.driver,
+        self._contexts = [(self._driver_label, self._driver_limit, self.driver,
                            PluginContext(scenario.driver_calibration, self.driver_every * dt, seed,
                                          scenario.track(), "driver"))]
         # The estimate bus: every estimator output in one vector, read by consumers' Inputs.
@@ -160,16 +292,11 @@ class EcuStack:
                 where[(stage.id, s.name)] = slice(size, size + 4) if s.per_wheel else size
                 size += s.size
         self.bus = np.full(size, math.nan)
-        #: unit of every ECU-side channel this stack records (the channel contract's plug-in part)
-        self.units: dict[str, str] = {f"driver.{n}": u for n, u in zip(DriverDemand.CHANNELS, DriverDemand.UNITS)}
-        self.units |= {f"cmd.{n}": u for n, u in zip(ActuatorCommand.CHANNELS, ActuatorCommand.UNITS)}
-        self.estimators: list[tuple[_Unit, list[tuple[int | slice, int, bool]]]] = []
-        self.layers: list[_Unit] = []
-        self._outputs: list[object] = []
+        self.estimators, self.layers, self._outputs = [], [], []
         last_layer = stack.controllers[-1] if stack.controllers else None
         for stage in stack.estimators + stack.controllers:
             unit = self._unit(stage, scenario.source, where, n_steps, stage is last_layer)
-            self._contexts.append((unit.label, unit.plugin, PluginContext(
+            self._contexts.append((unit.label, unit.limit, unit.plugin, PluginContext(
                 scenario.calibration, unit.every * dt, seed, scenario.track(), stage.id)))
             if stage.kind == "estimator":
                 bus_slots = [(where[(stage.id, s.name)], j, s.per_wheel)
@@ -185,22 +312,13 @@ class EcuStack:
         for unit in [u for u, _ in self.estimators] + self.layers:
             unit.accumulate = unit.every != self.tick_every
         self._driver_accumulates = self.driver_every != self.tick_every
-        self.demand = DriverDemand()
-        self.command = ActuatorCommand()
-
-    def reset(self) -> None:
-        """Reset every plug-in with its context (a PluginError names the one that raised)."""
-        for label, plugin, ctx in self._contexts:
-            try:
-                plugin.reset(ctx)
-            except Exception as exc:
-                raise PluginError(f"{type(exc).__name__} in {label} reset: {exc}") from exc
 
     def _unit(self, stage, source, where: dict, n_steps: int, last: bool) -> _Unit:
         """A fresh plug-in of ``stage`` with its recording (declared outputs and signals; a
         layer above the last also records its output), timing and inputs on the bus."""
-        plugin = stage.create(source)
-        every = _every(plugin.rate_hz, self.dt)
+        label = f"{stage.kind} '{stage.id}' ({stage.name})"
+        limit = int(stage.call_timeout * 1e9)
+        plugin, every = self._create(label, limit, lambda: stage.create(source))
         signals = tuple(getattr(plugin, "OUTPUTS", ())) + tuple(getattr(plugin, "SIGNALS", ()))
         if stage.kind == "controller" and not last:
             produced = stage.cls.PRODUCES
@@ -214,21 +332,25 @@ class EcuStack:
         inputs = Inputs(self.bus, {name: where[ref] for name, ref in stage.bindings.items()})
         return _Unit(stage.id, plugin, every, SignalLog(prefix, names, capacity), slots,
                      SignalLog(f"ecu.{stage.id}", (COMPUTE_CHANNEL,), capacity), inputs,
-                     f"{stage.kind} '{stage.id}' ({stage.name})", np.zeros(len(SENSOR_GROUPS), bool))
+                     label, np.zeros(len(SENSOR_GROUPS), bool), limit)
 
     def tick(self, k: int, frame: SensorFrame) -> ActuatorCommand | None:
         """Run every plug-in due at step ``k``; the new command if the last layer ran."""
+        try:
+            return self._tick(k, frame)
+        except PluginError:
+            self.close()            # the run stops here
+            raise
+
+    def _tick(self, k: int, frame: SensorFrame) -> ActuatorCommand | None:
         t = k * self.dt
         if k % self.driver_every == 0:
             own = frame_since_last_update(frame, self._driver_fresh) if self._driver_accumulates else frame
-            try:
-                demand = self.driver.update(t, own)
-            except Exception as exc:
-                raise PluginError(f"{type(exc).__name__} in {self._driver_label}: {exc}") from exc
+            demand, _ = self._call(self._driver_label, self._driver_limit, self.driver.update, t, own)
             if not isinstance(demand, DriverDemand):
                 raise PluginError(f"{self._driver_label} returned {type(demand).__name__}, not a DriverDemand")
+            _write_checked(demand, self.driver_log.row, self._driver_label)
             self.demand = demand
-            self.demand.write(self.driver_log.row)
             self.driver_log.commit(k)
         else:
             np.logical_or(self._driver_fresh, frame.fresh, out=self._driver_fresh)
@@ -236,8 +358,7 @@ class EcuStack:
             if k % unit.every:
                 np.logical_or(unit.fresh, frame.fresh, out=unit.fresh)
                 continue
-            values = self._call(unit, k, unit.plugin.update, t, unit.frame_for(frame), unit.inputs,
-                                self.command)
+            values = self._timed(unit, k, t, unit.frame_for(frame), unit.inputs, self.command)
             row = unit.log.row
             _fill(row, values, unit.slots, unit.label)
             for where, j, per_wheel in bus_slots:
@@ -245,32 +366,48 @@ class EcuStack:
             unit.log.commit(k)
         new_command = None
         upstream = self.demand
+        last = len(self.layers) - 1
         for i, unit in enumerate(self.layers):
             if k % unit.every:
                 np.logical_or(unit.fresh, frame.fresh, out=unit.fresh)
             else:
-                result = self._call(unit, k, unit.plugin.update, t, unit.frame_for(frame), unit.inputs,
-                                    upstream, self.demand)
-                output = self._layer_result(unit, result, i == len(self.layers) - 1, k)
+                result = self._timed(unit, k, t, unit.frame_for(frame), unit.inputs, upstream, self.demand)
+                output = self._layer_result(unit, result, i == last, k)
                 self._outputs[i] = output
-                if i == len(self.layers) - 1:
+                if i == last:
                     new_command = output
             upstream = self._outputs[i]
         if new_command is not None:
             self.command = new_command
-            new_command.write(self.cmd_log.row)
-            self.cmd_log.commit(k)
+            self.cmd_log.commit(k)       # its row was written (and checked) by _layer_result
         return new_command
 
-    @staticmethod
-    def _call(unit: _Unit, k: int, update, *args):
-        """``update(*args)``, timed; any exception becomes a PluginError naming the plug-in."""
-        t0 = time.perf_counter_ns()
+    def _call(self, label: str, limit: int, fn, *args):
+        """``fn(*args)``, a call into plug-in code, watched; (its result, its duration [ns]).
+        Whatever it raises, KeyboardInterrupt and SystemExit included, and a call that runs
+        past ``limit`` [ns] become a PluginError naming the plug-in (``label``). An exception
+        that is none of these (the runner's own) passes."""
+        w = self._watch
+        w.limit = limit
+        t0 = w.since = time.perf_counter_ns()
         try:
-            result = update(*args)
-        except Exception as exc:
-            raise PluginError(f"{type(exc).__name__} in {unit.label}: {exc}") from exc
-        unit.timing.row[0] = (time.perf_counter_ns() - t0) * 1e-3
+            result = fn(*args)
+            w.since = 0         # inside the try: a timeout raised on the way out still counts
+        except CallTimeout:
+            w.since = 0
+            raise PluginError(f"{label}: no answer within {limit * 1e-9:g} s (call_timeout)") from None
+        except (Exception, KeyboardInterrupt, SystemExit) as exc:
+            w.since = 0
+            raise PluginError(f"{type(exc).__name__} in {label}{_detail(exc)}") from exc
+        except BaseException:
+            w.since = 0
+            raise
+        return result, time.perf_counter_ns() - t0
+
+    def _timed(self, unit: _Unit, k: int, *args):
+        """``unit.plugin.update(*args)``, watched, its compute time recorded."""
+        result, ns = self._call(unit.label, unit.limit, unit.plugin.update, *args)
+        unit.timing.row[0] = ns * 1e-3
         unit.timing.commit(k)
         return result
 
@@ -284,21 +421,22 @@ class EcuStack:
         produces = type(unit.plugin).PRODUCES
         if not isinstance(output, produces):
             raise PluginError(f"{unit.label} returned {type(output).__name__}, declared {produces.__name__}")
-        for name in _WHEEL_ARRAYS.get(produces, ()):
-            if np.shape(getattr(output, name)) != (4,):
-                raise PluginError(f"{unit.label} returned {produces.__name__}.{name} of shape "
-                                  f"{np.shape(getattr(output, name))}, not (4,) (fl fr rl rr)")
+        _check_wheel_arrays(output, unit.label)
         row = unit.log.row
         if last:
+            _write_checked(output, self.cmd_log.row, unit.label)
             _fill(row, log, unit.slots, unit.label)
         else:
             n_out = len(produces.CHANNELS)
-            output.write(row)
+            _write_checked(output, row, unit.label)
             _fill(row[n_out:], log, [(n, j - n_out, w) for n, j, w in unit.slots[n_out:]], unit.label)
         unit.log.commit(k)
         return output
 
     def columns(self, n: int) -> dict[str, np.ndarray]:
+        """Every recorded channel for steps 0..n-1. Asked for once the run is over, so it
+        also ends the watch (the run loop has no other end-of-run call)."""
+        self.close()
         out = self.driver_log.columns(n)
         for unit in [u for u, _ in self.estimators] + self.layers:
             out |= unit.log.columns(n)

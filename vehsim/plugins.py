@@ -7,16 +7,21 @@ registers its own the same way. A scenario may also name a class by import path,
 ``package.module:Class``. The contract plug-ins are written against is
 :mod:`vehsim.ecu_api`.
 
-A plug-in class with an ``Options`` dataclass is built as ``Class(options)`` from the
-validated table (unknown keys, wrong types and out-of-range values are a ConfigError naming
-the file and field); one with a ``from_options(table, source, where)`` classmethod builds
-itself (a replay driver reading its trace file); any other is called as ``Class(**table)``.
+Only a class that satisfies the plug-in protocol is ever instantiated (:func:`check_protocol`;
+a scenario naming ``os:system`` is a ConfigError, nothing is called). Naming
+``package.module:Class`` imports that module, which runs its code, as installing a package
+with entry points does. A plug-in class is built as ``Class(options)`` from its ``Options``
+dataclass, validated (unknown keys, wrong types and out-of-range values are a ConfigError
+naming the file and field); one with a ``from_options(table, source, where)`` classmethod
+builds itself (a replay driver reading its trace file).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
+import re
 import typing
 from dataclasses import dataclass
 from importlib.metadata import entry_points
@@ -37,42 +42,84 @@ def available(kind: str) -> dict[str, Any]:
     return {ep.name: ep for ep in entry_points(group=GROUPS[kind])}
 
 
-def _import(target: str, source, where: str):
-    """'package.module:Class' -> the class, for plug-ins not registered as entry points."""
-    module, _, attr = target.partition(":")
+_IMPORT_PATH = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")
+
+
+def _load(what: str, load, source, where: str, name: str):
+    """``load()`` (an import); what it raises becomes a ConfigError naming the field."""
     try:
-        return getattr(importlib.import_module(module), attr)
+        return load()
     except (ImportError, AttributeError) as exc:
-        raise ConfigError(source, where, target, f"cannot import plug-in: {exc}") from None
+        raise ConfigError(source, where, name, f"cannot import {what}: {exc}") from None
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 (the module's own code failed on import)
+        raise ConfigError(source, where, name, f"cannot import {what}: importing it raised "
+                          f"{type(exc).__name__}: {exc}") from None
+
+
+def _import(target: str, source, where: str):
+    """'package.module:Class' -> the object, for plug-ins not registered as entry points."""
+    if not _IMPORT_PATH.match(target):
+        raise ConfigError(source, where, target, "a registered plug-in name, or an absolute import "
+                          "path package.module:Class")
+    module, _, attr = target.partition(":")
+
+    def load():
+        obj = importlib.import_module(module)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+        return obj
+    return _load("plug-in", load, source, where, target)
+
+
+# what each kind declares besides Options, reset() and update()
+_DECLARED = {"driver": (), "estimator": ("OUTPUTS",), "controller": ("ACCEPTS", "PRODUCES")}
+
+
+def check_protocol(kind: str, obj, name: str, source, where: str) -> type:
+    """``obj`` if it is a plug-in class of ``kind`` (:mod:`vehsim.ecu_api`): a class with
+    typed ``Options``, ``reset`` and ``update``, and its declarations (an estimator's
+    OUTPUTS, a layer's ACCEPTS and PRODUCES). Anything else is refused before it is called:
+    a scenario must not make the loader call an arbitrary function."""
+    if not inspect.isclass(obj):
+        raise ConfigError(source, where, name, f"is a {type(obj).__name__}, not a class: a {kind} "
+                          f"plug-in is a class with Options, rate_hz, reset() and update() "
+                          f"(see vehsim.ecu_api)")
+    missing = [m + "()" for m in ("reset", "update") if not callable(getattr(obj, m, None))]
+    missing += [a for a in _DECLARED[kind] if not hasattr(obj, a)]
+    options = getattr(obj, "Options", None)
+    if not (inspect.isclass(options) and dataclasses.is_dataclass(options)):
+        missing.append("Options (a frozen dataclass of param() fields)")
+    if missing:
+        raise ConfigError(source, where, name, f"not a vehsim {kind} plug-in: declare "
+                          f"{', '.join(missing)} (see vehsim.ecu_api)")
+    return obj
 
 
 def plugin_class(kind: str, name: str, source=None, where: str = "") -> type:
-    """The class of plug-in ``name`` of ``kind`` (a ConfigError naming the field if unknown)."""
+    """The class of plug-in ``name`` of ``kind`` (a ConfigError naming the field if unknown or
+    not a plug-in class)."""
+    where = where or f"{kind}.name"
+    if not isinstance(name, str):
+        raise ConfigError(source, where, name, f"a registered {kind} name or package.module:Class")
     found = available(kind)
     if name in found:
-        try:
-            return found[name].load()
-        except (ImportError, AttributeError) as exc:
-            raise ConfigError(source, where or f"{kind}.name", name,
-                              f"registered {kind} cannot be loaded: {exc}") from None
-    if ":" in name:
-        return _import(name, source, where or f"{kind}.name")
-    raise ConfigError(source, where or f"{kind}.name", name,
-                      f"unknown {kind}; available: {', '.join(sorted(found)) or 'none'}")
+        obj = _load(f"registered {kind}", found[name].load, source, where, name)
+    elif ":" in name:
+        obj = _import(name, source, where)
+    else:
+        raise ConfigError(source, where, name,
+                          f"unknown {kind}; available: {', '.join(sorted(found)) or 'none'}")
+    return check_protocol(kind, obj, name, source, where)
 
 
 def create(kind: str, name: str, options: Mapping[str, Any], source=None, where: str = "") -> Any:
-    """Instantiate plug-in ``name`` of ``kind`` with ``options`` (validated)."""
+    """Instantiate plug-in ``name`` of ``kind`` with ``options`` (validated first; ``where``:
+    the options' field, ``driver.options``)."""
     cls = plugin_class(kind, name, source, f"{where.rsplit('.', 1)[0]}.name" if where else "")
     where = where or f"{kind}.options"
     if hasattr(cls, "from_options"):
         return cls.from_options(dict(options), source, where)
-    if getattr(cls, "Options", None) is not None:
-        return cls(from_mapping(cls.Options, options, source, where))
-    try:
-        return cls(**dict(options))
-    except TypeError as exc:
-        raise ConfigError(source, where, dict(options), f"bad options for {name}: {exc}") from None
+    return cls(from_mapping(cls.Options, options, source, where))
 
 
 # ---- description --------------------------------------------------------------------------
