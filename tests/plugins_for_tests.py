@@ -10,16 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vehsim.ecu_api import (
-    ActuatorCommand,
-    ChassisDemand,
-    DriverDemand,
-    Input,
-    RateOptions,
-    SensorFrame,
-    Signal,
-    param,
-)
+from vehsim.ecu_api import (ActuatorCommand, ChassisDemand, DriverDemand, Input, RateOptions,
+                            SensorFrame, Signal, param)
 
 
 @dataclass(frozen=True, kw_only=True)

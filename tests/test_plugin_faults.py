@@ -15,9 +15,9 @@ import time
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from conftest import SCENARIOS
 
 import vehsim
+from conftest import SCENARIOS
 from vehsim.errors import ConfigError
 from vehsim.scenario import PluginSpec
 from vehsim.watchdog import Watchdog
@@ -77,6 +77,7 @@ def test_a_plug_in_failing_anywhere_is_a_failed_run(tmp_path, where, fault, at, 
 def test_a_plug_in_that_hangs_is_stopped_by_its_call_timeout(tmp_path, where, fault, at):
     """A 0.3 s limit: the hung call (a sleep, or a pure-Python endless loop) ends within the
     watchdog's period (50 ms) after it; the run is failed at the plug-in's step."""
+    before = signal.getsignal(signal.SIGALRM)
     t0 = time.perf_counter()
     res = vehsim.run(_scenario(**_estimator("Faulty", call_timeout=0.3, where=where, fault=fault, at=0.3)),
                      tmp_path)
@@ -84,8 +85,7 @@ def test_a_plug_in_that_hangs_is_stopped_by_its_call_timeout(tmp_path, where, fa
     _failed(res, tmp_path, at, "estimator 'bad' (plugins_for_tests:Faulty)", "no answer within 0.3 s",
             "call_timeout")
     assert wall < 5.0
-    assert signal.getsignal(signal.SIGALRM) in (signal.SIG_DFL, None) or not isinstance(
-        signal.getsignal(signal.SIGALRM).__self__, Watchdog)
+    assert signal.getsignal(signal.SIGALRM) == before
 
 
 def test_the_watch_ends_with_the_run_and_restores_the_alarm_handler(tmp_path):

@@ -31,7 +31,10 @@ A plug-in class declares::
     ACCEPTS, PRODUCES (controller layers): upstream types it takes, the type it returns
 
 and is registered under the entry-point group ``vehsim.drivers``, ``vehsim.estimators`` or
-``vehsim.controllers`` (or named in a scenario as ``package.module:Class``).
+``vehsim.controllers`` (or named in a scenario as ``package.module:Class``). Only such a
+class is ever instantiated, at the start of a run; what it raises there or later, a call
+that outlives its stage's ``call_timeout``, a rate it cannot run at and a demand or command
+that is not finite make a failed run naming it (:mod:`vehsim.ecu_loop`).
 """
 
 from __future__ import annotations

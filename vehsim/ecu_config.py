@@ -12,6 +12,7 @@
 
     [[controllers]]                # layers, top to bottom; the last produces the command
     name = "passthrough"
+    call_timeout = 2.0             # s a call may take (default 10 s); then the run fails
 
 A scenario may take its stack from a file shared by many (``stack = "speed_estimation"``:
 ``scenarios/stacks/<name>.toml`` or a path relative to the scenario), which holds the same
@@ -21,7 +22,8 @@ An input left unbound binds to the only estimator with an output of that name; n
 required input) or several are load errors, as are cycles, unknown producers, unit or shape
 mismatches and a controller chain whose types do not fit (the first layer takes the
 driver's demand, each next one what the layer above produces, the last produces an
-ActuatorCommand). Each error names the file and the field. The single ``[estimator]`` and
+ActuatorCommand). Each error names the file and the field. Validation checks each plug-in's
+class, options and rate without building it: its code runs in the run. The single ``[estimator]`` and
 ``[controller]`` tables of older scenarios load as one-element lists.
 """
 

@@ -26,16 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vehsim.ecu_api import (
-    SENSOR_GROUPS,
-    ActuatorCommand,
-    ChassisDemand,
-    DriverDemand,
-    Inputs,
-    PluginContext,
-    SensorFrame,
-    Signal,
-)
+from vehsim.ecu_api import (SENSOR_GROUPS, ActuatorCommand, ChassisDemand, DriverDemand, Inputs,
+                            PluginContext, SensorFrame, Signal)
 from vehsim.ecu_config import rate_problem
 from vehsim.errors import ConfigError
 from vehsim.watchdog import DEFAULT_CALL_TIMEOUT, CallTimeout, Watchdog
@@ -151,56 +143,74 @@ def frame_since_last_update(frame: SensorFrame, fresh_since: np.ndarray) -> Sens
     return frame
 
 
-# the per-wheel arrays of the outputs layers return, checked for shape (4,)
-_WHEEL_ARRAYS = {ActuatorCommand: ("torque", "brake_pressure"), ChassisDemand: ("torque_min", "torque_max")}
-# those not among the recorded channels (checked with them): bounds, infinite for none, never NaN
+# the per-wheel arrays of the outputs layers return, checked for shape (4,); a ChassisDemand's
+# are torque bounds, not among its channels: infinite for none, never NaN
 _BOUNDS = ("torque_min", "torque_max")
+_WHEEL_ARRAYS = {ActuatorCommand: ("torque", "brake_pressure"), ChassisDemand: _BOUNDS}
 
 
 def _every(rate_hz: float, dt: float) -> int:
     return max(int(round(1.0 / (rate_hz * dt))), 1)
 
 
-def _detail(exc: BaseException) -> str:
+def _plugin_failure(label: str, limit: int, exc: BaseException) -> BaseException:
+    """What a plug-in call that raised ``exc`` raises: a PluginError naming the plug-in
+    (``label``) for whatever its code raised, KeyboardInterrupt and SystemExit included, and
+    for a call past ``limit`` [ns]; any other BaseException (the runner's own) as it is."""
+    if isinstance(exc, CallTimeout):
+        err = PluginError(f"{label}: no answer within {limit * 1e-9:g} s (call_timeout)")
+        err.__suppress_context__ = True
+        return err
+    if not isinstance(exc, (Exception, KeyboardInterrupt, SystemExit)):
+        return exc
     text = str(exc)
-    return f": {text}" if text else ""
+    err = PluginError(f"{type(exc).__name__} in {label}{': ' + text if text else ''}")
+    err.__cause__ = exc
+    return err
 
 
 def _write_checked(output, row: np.ndarray, who: str) -> None:
-    """``output.write(row)`` (a demand or command handed over to the next stage), refused
-    unless every channel is a finite number: a NaN would otherwise surface later as the
-    plant's "bad acceleration", far from the plug-in that made it. Costs a sum, not a
-    per-value test, when all is well."""
-    kind = type(output).__name__
+    """``output.write(row)`` (a demand or command handed over to the next stage; ``row``
+    starts with its channels), refused unless every channel is a finite number: a NaN would
+    otherwise surface later as the plant's "bad acceleration", far from the plug-in that
+    made it. Costs a sum, not a test per value, when all is well."""
     try:
         output.write(row)
     except (TypeError, ValueError) as exc:
-        raise PluginError(f"{who} returned a {kind} with a value that is not a number: {exc}") from None
-    values = row[:len(output.CHANNELS)].tolist()
-    total = sum(values)
+        raise PluginError(f"{who} returned a {type(output).__name__} with a value that is not a "
+                          f"number: {exc}") from None
+    n = len(output.CHANNELS)
+    total = sum(row.tolist() if len(row) == n else row[:n].tolist())
     if total - total != 0.0:        # a NaN or an Inf (or finite values overflowing the sum)
-        for name, v in zip(output.CHANNELS, values):
+        for name, v in zip(output.CHANNELS, row[:n].tolist()):
             if not math.isfinite(v):
+                kind = type(output).__name__
                 raise PluginError(f"{who} returned {kind}.{name} = {v}: a {kind} must be finite")
+
+
+def _is_wheel_array(v) -> bool:
+    return (type(v) is np.ndarray and v.shape == (4,)) or np.shape(v) == (4,)
 
 
 def _check_wheel_arrays(output, who: str) -> None:
     """The per-wheel arrays of a layer's output: shape (4,) (never broadcast), and torque
     bounds without NaN (they may be infinite: no bound)."""
-    kind = type(output).__name__
-    for name in _WHEEL_ARRAYS.get(type(output), ()):
-        v = getattr(output, name)
-        if np.shape(v) != (4,):
-            raise PluginError(f"{who} returned {kind}.{name} of shape {np.shape(v)}, not (4,) "
-                              f"(fl fr rl rr)")
-        if name in _BOUNDS:
+    names = _WHEEL_ARRAYS.get(type(output), ())
+    for name in names:
+        if not _is_wheel_array(getattr(output, name)):
+            v = getattr(output, name)
+            raise PluginError(f"{who} returned {type(output).__name__}.{name} of shape {np.shape(v)}, "
+                              f"not (4,) (fl fr rl rr)")
+    if names is _BOUNDS:
+        for name in names:
+            v = getattr(output, name)
             try:
                 bad = math.isnan(sum(np.asarray(v, float).tolist())) and np.isnan(np.asarray(v, float)).any()
             except (TypeError, ValueError):
                 bad = True
             if bad:
-                raise PluginError(f"{who} returned {kind}.{name} = {list(v)}: a bound is a number "
-                                  f"or +-inf, never NaN")
+                raise PluginError(f"{who} returned {type(output).__name__}.{name} = {list(v)}: a bound "
+                                  f"is a number or +-inf, never NaN")
 
 
 class EcuStack:
@@ -257,7 +267,7 @@ class EcuStack:
     def _create(self, label: str, limit: int, make):
         """A plug-in built by ``make()`` (watched) and its period in physics steps."""
         try:
-            plugin, _ = self._call(f"{label} build", limit, make)
+            plugin = self._call(f"{label} build", limit, make)
         except PluginError as exc:
             if isinstance(exc.__cause__, ConfigError):     # its own options check: bad input
                 raise exc.__cause__ from None
@@ -336,17 +346,10 @@ class EcuStack:
 
     def tick(self, k: int, frame: SensorFrame) -> ActuatorCommand | None:
         """Run every plug-in due at step ``k``; the new command if the last layer ran."""
-        try:
-            return self._tick(k, frame)
-        except PluginError:
-            self.close()            # the run stops here
-            raise
-
-    def _tick(self, k: int, frame: SensorFrame) -> ActuatorCommand | None:
         t = k * self.dt
         if k % self.driver_every == 0:
             own = frame_since_last_update(frame, self._driver_fresh) if self._driver_accumulates else frame
-            demand, _ = self._call(self._driver_label, self._driver_limit, self.driver.update, t, own)
+            demand = self._call(self._driver_label, self._driver_limit, self.driver.update, t, own)
             if not isinstance(demand, DriverDemand):
                 raise PluginError(f"{self._driver_label} returned {type(demand).__name__}, not a DriverDemand")
             _write_checked(demand, self.driver_log.row, self._driver_label)
@@ -383,31 +386,30 @@ class EcuStack:
         return new_command
 
     def _call(self, label: str, limit: int, fn, *args):
-        """``fn(*args)``, a call into plug-in code, watched; (its result, its duration [ns]).
-        Whatever it raises, KeyboardInterrupt and SystemExit included, and a call that runs
-        past ``limit`` [ns] become a PluginError naming the plug-in (``label``). An exception
-        that is none of these (the runner's own) passes."""
+        """``fn(*args)``, a call into plug-in code, watched (:func:`_plugin_failure`)."""
         w = self._watch
-        w.limit = limit
-        t0 = w.since = time.perf_counter_ns()
+        w.deadline = time.perf_counter_ns() + limit
         try:
             result = fn(*args)
-            w.since = 0         # inside the try: a timeout raised on the way out still counts
-        except CallTimeout:
-            w.since = 0
-            raise PluginError(f"{label}: no answer within {limit * 1e-9:g} s (call_timeout)") from None
-        except (Exception, KeyboardInterrupt, SystemExit) as exc:
-            w.since = 0
-            raise PluginError(f"{type(exc).__name__} in {label}{_detail(exc)}") from exc
-        except BaseException:
-            w.since = 0
-            raise
-        return result, time.perf_counter_ns() - t0
+            w.deadline = 0      # inside the try: a timeout raised on the way out still counts
+        except BaseException as exc:
+            w.deadline = 0
+            raise _plugin_failure(label, limit, exc)    # noqa: B904 (it sets the cause)
+        return result
 
     def _timed(self, unit: _Unit, k: int, *args):
-        """``unit.plugin.update(*args)``, watched, its compute time recorded."""
-        result, ns = self._call(unit.label, unit.limit, unit.plugin.update, *args)
-        unit.timing.row[0] = ns * 1e-3
+        """``unit.plugin.update(*args)``, watched as :meth:`_call` is (inline: the hot path),
+        its compute time recorded."""
+        w = self._watch
+        t0 = time.perf_counter_ns()
+        w.deadline = t0 + unit.limit
+        try:
+            result = unit.plugin.update(*args)
+            w.deadline = 0
+        except BaseException as exc:
+            w.deadline = 0
+            raise _plugin_failure(unit.label, unit.limit, exc)    # noqa: B904
+        unit.timing.row[0] = (time.perf_counter_ns() - t0) * 1e-3
         unit.timing.commit(k)
         return result
 

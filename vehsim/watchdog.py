@@ -1,8 +1,8 @@
 """A time limit on plug-in calls that costs the call nothing: a watchdog thread interrupts it.
 
-The caller marks a call with two attribute writes (``limit``, then ``since`` = the
-``perf_counter_ns`` it read anyway to time the call) and clears ``since`` after it; no
-syscall, no timer per call. A daemon thread wakes every ``period`` s and, when the marked
+The caller marks a call with one attribute write (``deadline`` = the ``perf_counter_ns`` it
+reads anyway to time the call, plus the limit) and clears it after the call: no syscall, no
+timer per call. A daemon thread wakes every ``period`` s and, when the marked
 call has run longer than its limit, sends SIGALRM to the main thread. Its handler raises
 :class:`CallTimeout` inside the call: a sleeping plug-in wakes (``time.sleep`` is
 interrupted), a looping one stops at its next bytecode. C code that never returns to the
@@ -28,12 +28,13 @@ class CallTimeout(BaseException):
 
 
 class Watchdog:
-    """Interrupts the marked call of the main thread when it runs past ``limit`` [ns]."""
+    """Interrupts the marked call of the main thread when it runs past its ``deadline``."""
+
+    __slots__ = ("period", "deadline", "enforced", "_sent", "_previous", "_stop", "_thread")
 
     def __init__(self, period: float = 0.05):
         self.period = period    # s between checks: the limit is enforced to within this
-        self.since = 0          # perf_counter_ns at the start of the marked call; 0: none
-        self.limit = 0          # ns the marked call may take
+        self.deadline = 0       # perf_counter_ns by which the marked call must end; 0: none
         self.enforced = False
         self._sent = False      # a SIGALRM of ours is on its way
         self._previous = None
@@ -55,7 +56,7 @@ class Watchdog:
         """Stop the thread and restore the previous handler (idempotent)."""
         if self._thread is None:
             return
-        self.since = 0
+        self.deadline = 0
         self._stop.set()
         self._thread.join()
         self._thread = None
@@ -63,8 +64,8 @@ class Watchdog:
         self.enforced = False
 
     def overdue(self) -> bool:
-        since = self.since
-        return since != 0 and time.perf_counter_ns() - since > self.limit
+        deadline = self.deadline
+        return deadline != 0 and time.perf_counter_ns() > deadline
 
     def _watch(self, stop: threading.Event) -> None:
         main = threading.main_thread().ident
