@@ -60,7 +60,8 @@ class Watchdog:
         self._stop.set()
         self._thread.join()
         self._thread = None
-        signal.signal(signal.SIGALRM, self._previous)
+        # None: a handler not installed from Python, which cannot be put back
+        signal.signal(signal.SIGALRM, signal.SIG_DFL if self._previous is None else self._previous)
         self.enforced = False
 
     def overdue(self) -> bool:
