@@ -218,7 +218,7 @@ class ThreeWheels(_Layer):
 @dataclass(frozen=True, kw_only=True)
 class FaultOptions(TimedOptions):
     fault: str = param("raise", choices=("raise", "none", "exit", "interrupt", "sleep", "spin",
-                                         "nan", "string"),
+                                         "sleep_catching", "nan", "string"),
                        doc="what update() does from ``at`` on")
     where: str = param("update", choices=("init", "reset", "update"), doc="where the fault is")
 
@@ -235,6 +235,12 @@ def _misbehave(fault: str) -> None:
     if fault == "spin":
         while True:         # pure Python: interrupted at a bytecode boundary
             pass
+    if fault == "sleep_catching":
+        while True:         # what "except Exception" catches does not include the timeout
+            try:
+                time.sleep(3600.0)
+            except Exception:
+                pass
 
 
 class Faulty:

@@ -73,10 +73,12 @@ def test_a_plug_in_failing_anywhere_is_a_failed_run(tmp_path, where, fault, at, 
 
 
 @pytest.mark.parametrize("where, fault, at", [
-    ("update", "sleep", 0.3), ("update", "spin", 0.3), ("reset", "sleep", 0.0), ("init", "sleep", 0.0)])
+    ("update", "sleep", 0.3), ("update", "spin", 0.3), ("update", "sleep_catching", 0.3),
+    ("reset", "sleep", 0.0), ("init", "sleep", 0.0)])
 def test_a_plug_in_that_hangs_is_stopped_by_its_call_timeout(tmp_path, where, fault, at):
-    """A 0.3 s limit: the hung call (a sleep, or a pure-Python endless loop) ends within the
-    watchdog's period (50 ms) after it; the run is failed at the plug-in's step."""
+    """A 0.3 s limit: the hung call (a sleep, one that catches Exception around it, or a
+    pure-Python endless loop) ends within the watchdog's period (50 ms) after it; the run is
+    failed at the plug-in's step, the alarm handler is the one before the run."""
     before = signal.getsignal(signal.SIGALRM)
     t0 = time.perf_counter()
     res = vehsim.run(_scenario(**_estimator("Faulty", call_timeout=0.3, where=where, fault=fault, at=0.3)),
@@ -225,5 +227,5 @@ def test_bad_plug_in_names_are_load_errors_naming_the_name_field(tmp_path, monke
             _scenario(**{f"{field}.name": name})
         assert err.value.field == f"{field}.name" and message in str(err.value), str(err.value)
     with pytest.raises(ConfigError) as err:
-        _scenario(**_estimator("x")) if False else _scenario(estimators=[{"name": name}])
+        _scenario(estimators=[{"name": name}])
     assert err.value.field == "estimators[0].name"

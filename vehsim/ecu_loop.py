@@ -258,12 +258,6 @@ class EcuStack:
         """End the watch (stop the watchdog, restore the SIGALRM handler); idempotent."""
         self._watch.stop()
 
-    def __enter__(self) -> EcuStack:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
     def _create(self, label: str, limit: int, make):
         """A plug-in built by ``make()`` (watched) and its period in physics steps."""
         try:
@@ -392,9 +386,9 @@ class EcuStack:
         try:
             result = fn(*args)
             w.deadline = 0      # inside the try: a timeout raised on the way out still counts
-        except BaseException as exc:
+        except BaseException as exc:  # noqa: BLE001 (plug-in code: every failure is the plug-in's)
             w.deadline = 0
-            raise _plugin_failure(label, limit, exc)    # noqa: B904 (it sets the cause)
+            raise _plugin_failure(label, limit, exc)
         return result
 
     def _timed(self, unit: _Unit, k: int, *args):
@@ -406,9 +400,9 @@ class EcuStack:
         try:
             result = unit.plugin.update(*args)
             w.deadline = 0
-        except BaseException as exc:
+        except BaseException as exc:  # noqa: BLE001
             w.deadline = 0
-            raise _plugin_failure(unit.label, unit.limit, exc)    # noqa: B904
+            raise _plugin_failure(unit.label, unit.limit, exc)
         unit.timing.row[0] = (time.perf_counter_ns() - t0) * 1e-3
         unit.timing.commit(k)
         return result

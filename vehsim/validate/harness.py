@@ -18,7 +18,7 @@ import numpy as np
 
 import vehsim
 from vehsim.paths import resolve_scenario
-from vehsim.ecu_api import DriverDemand, PluginContext, SensorFrame
+from vehsim.ecu_api import DriverDemand, PluginContext, SensorFrame, param
 from vehsim.scenario import resolve_tyre
 from vehsim.tyre.magic_formula import MagicFormulaTyre
 from vehsim.tyre.models import TyreChoice
@@ -112,12 +112,20 @@ def manoeuvre(name: str) -> Manoeuvre:
 # ---------------------------------------------------------------------------------------------
 # Test drivers (plug-ins named "vehsim.validate.harness:<class>")
 # ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True, kw_only=True)
+class ManoeuvreOptions:
+    name: str = param(doc="scenario whose recorded driver inputs are played (scenarios/<name>.toml)")
+    rate_hz: float = param(1000.0, unit="Hz", lo=1.0, hi=10000.0)
+
+
 class ManoeuvreDriver:
     """Plant-side test driver playing the open-loop inputs of :func:`manoeuvre` ``name``."""
 
-    def __init__(self, name: str, rate_hz: float = 1000.0):
-        self.m = manoeuvre(name)
-        self.rate_hz = float(rate_hz)
+    Options = ManoeuvreOptions
+
+    def __init__(self, options: ManoeuvreOptions):
+        self.m = manoeuvre(options.name)
+        self.rate_hz = options.rate_hz
 
     def reset(self, ctx: PluginContext) -> None:
         pass
@@ -128,6 +136,15 @@ class ManoeuvreDriver:
                             brake_pressure=max(m.brake(t), 0.0))
 
 
+@dataclass(frozen=True, kw_only=True)
+class AccelerationOptions:
+    torque: float = param(unit="N m", doc="total wheel torque at the end of the ramp")
+    ramp_time: float = param(1.0, unit="s", lo=0.0, lo_open=True)
+    power_slope: float = param(0.0, unit="W/(m/s)", doc="wheel power limit P = slope Vw + offset")
+    power_offset: float = param(math.inf, unit="W", finite=False, doc="inf: no power limit")
+    rate_hz: float = param(1000.0, unit="Hz", lo=1.0, hi=10000.0)
+
+
 class AccelerationDriver:
     """Seed 002's launch: torque ramp to ``torque`` [N m] over ``ramp_time`` [s], optionally
     limited to the wheel power P = power_slope * Vw + power_offset [W] (Vw = mean driven wheel
@@ -135,11 +152,12 @@ class AccelerationDriver:
     0.07 once the car moves (the slip above 1 in the first 0.1 s is the slip ratio's
     definition at a few mm/s, kappa = (omega Re - Vx) / max(|Vx|, VXLOW/10), not wheel spin)."""
 
-    def __init__(self, torque: float, ramp_time: float = 1.0, power_slope: float = 0.0,
-                 power_offset: float = math.inf, rate_hz: float = 1000.0):
-        self.torque, self.ramp = float(torque), float(ramp_time)
-        self.slope, self.offset = float(power_slope), float(power_offset)
-        self.rate_hz = float(rate_hz)
+    Options = AccelerationOptions
+
+    def __init__(self, options: AccelerationOptions):
+        self.torque, self.ramp = options.torque, options.ramp_time
+        self.slope, self.offset = options.power_slope, options.power_offset
+        self.rate_hz = options.rate_hz
 
     def reset(self, ctx: PluginContext) -> None:
         self.radius = ctx.vehicle.wheel.rolling_radius
