@@ -34,7 +34,7 @@ from vehsim.actuators import FaultEvent
 from vehsim.calibration import EcuTable, calibration_of, load_calibration
 from vehsim.config import check_depth, field_path, from_mapping, load_toml, param, set_path
 from vehsim.ecu_api import Calibration, Track
-from vehsim.ecu_config import (StackSpec, StageSpec, check_rate, expand_stack, resolve_stack,
+from vehsim.ecu_config import (StackSpec, StageSpec, expand_stack, resolve_stack, validate_plugin,
                                stage_tables, validate_options)
 from vehsim.errors import ConfigError
 from vehsim.manoeuvres import iso3888
@@ -409,7 +409,7 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     scenario = Scenario(f, str(source or "<inline>"), vehicle, tyre, tyre_model, road, sensors, faults,
                         data, stack, calibration, calibration_of(vehicle, tyre))
     # unknown plug-ins, bad options or rates fail here, before anything runs
-    check_rate(scenario.driver(), f.plant.dt, source, "driver.options.rate_hz")
+    validate_plugin("driver", f.driver.name, f.driver.options, source, "driver", f.plant.dt)
     validate_options(stack, stage_source, f.plant.dt)
     return scenario
 

@@ -110,45 +110,48 @@ def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto"
     # MuJoCo resets the state on a bad acceleration; this live struct counts those events.
     bad_qacc = plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
     t0 = time.perf_counter()
-    with guarded() as interrupt, attached(plant):
-        k = 0  # steps done
-        while k < n and status == "ok":
-            if k - base == rec_rows:    # the chunk is full: hand it over, carry the rows sensors read
-                store.append(_chunk(rec, base, written, k, sensor_log, ecu))
-                written = k
-                rec[:keep] = rec[rec_rows - keep:]
-                base = k - keep
-                plant.record_from(base)
-            # MuJoCo runs the steps up to the next ECU tick (step k = m tick + 1) in its own loop.
-            steps = min(1 if k == 0 else tick - (k - 1) % tick, n - k, base + rec_rows - k)
-            code = plant.advance(rec, steps)
-            k += steps
-            if code == OK and bad_qacc.number:
-                code = BAD_QACC
-            if code != OK:
-                status, failure = "failed", {"time": plant.last_step * dt, "cause": STATUS_TEXT[code]}
-                break
-            last = k - 1
-            if last % tick:
-                continue
-            try:
-                frame = sensors.sample(last, rec, ecu.demand.steering_wheel_angle, base)
-                sensor_log.add(last, sensors.values(frame))
-                command = ecu.tick(last, frame)
-            except PluginError as exc:  # a plug-in failed: stop, keep what was recorded
-                status, failure = "failed", {"time": last * dt, "cause": str(exc)}
-                break
-            if command is not None:
-                steer = np.array([command.steer_front, command.steer_front,
-                                  command.steer_rear, command.steer_rear])
-                plant.command(np.asarray(command.torque, float),
-                              np.asarray(command.brake_pressure, float), steer)
-            if interrupt.signum:    # SIGINT / SIGTERM: stop here, keep the run (vehsim.interrupt)
-                status, failure = "failed", {"time": last * dt, "cause": interrupt.cause}
-                break
-            if bar is not None and last % 1000 < tick:
-                bar.n = round(last * dt, 3)
-                bar.refresh()
+    try:
+        with guarded() as interrupt, attached(plant):
+            k = 0  # steps done
+            while k < n and status == "ok":
+                if k - base == rec_rows:    # the chunk is full: hand it over, carry the rows sensors read
+                    store.append(_chunk(rec, base, written, k, sensor_log, ecu))
+                    written = k
+                    rec[:keep] = rec[rec_rows - keep:]
+                    base = k - keep
+                    plant.record_from(base)
+                # MuJoCo runs the steps up to the next ECU tick (step k = m tick + 1) in its own loop.
+                steps = min(1 if k == 0 else tick - (k - 1) % tick, n - k, base + rec_rows - k)
+                code = plant.advance(rec, steps)
+                k += steps
+                if code == OK and bad_qacc.number:
+                    code = BAD_QACC
+                if code != OK:
+                    status, failure = "failed", {"time": plant.last_step * dt, "cause": STATUS_TEXT[code]}
+                    break
+                last = k - 1
+                if last % tick:
+                    continue
+                try:
+                    frame = sensors.sample(last, rec, ecu.demand.steering_wheel_angle, base)
+                    sensor_log.add(last, sensors.values(frame))
+                    command = ecu.tick(last, frame)
+                except PluginError as exc:  # a plug-in failed: stop, keep what was recorded
+                    status, failure = "failed", {"time": last * dt, "cause": str(exc)}
+                    break
+                if command is not None:
+                    steer = np.array([command.steer_front, command.steer_front,
+                                      command.steer_rear, command.steer_rear])
+                    plant.command(np.asarray(command.torque, float),
+                                  np.asarray(command.brake_pressure, float), steer)
+                if interrupt.signum:    # SIGINT / SIGTERM: stop here, keep the run (vehsim.interrupt)
+                    status, failure = "failed", {"time": last * dt, "cause": interrupt.cause}
+                    break
+                if bar is not None and last % 1000 < tick:
+                    bar.n = round(last * dt, 3)
+                    bar.refresh()
+    finally:
+        ecu.close()     # ends the plug-in call watch (vehsim.watchdog)
     wall = time.perf_counter() - t0
     if bar is not None:
         bar.close()
