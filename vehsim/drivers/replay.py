@@ -23,6 +23,17 @@ class ReplayOptions(SpeedHoldOptions):
     replay_torque: bool = param(False, doc="add the trace's torque to the PI output")
     replay_brake: bool = param(False, doc="apply the trace's brake pressure")
 
+    def trace_path(self, source) -> Path:
+        """``file``, relative to the scenario file that names it when it is there."""
+        path = Path(self.file)
+        if not path.is_absolute() and source is not None and is_file(Path(source).parent / path):
+            return Path(source).parent / path
+        return path
+
+    def validate(self, source, prefix):
+        # the trace is input: a missing, corrupt or non-numeric file is found at load, not in the run
+        _load_trace(self.trace_path(source), source, prefix)
+
 
 def _numbers(column, source, where: str, path: Path, name: str) -> np.ndarray:
     """A trace column as float64; a column that does not hold numbers is a ConfigError."""
@@ -106,10 +117,7 @@ class ReplayDriver:
     @classmethod
     def from_options(cls, options: dict, source=None, where="driver.options") -> "ReplayDriver":
         o = from_mapping(ReplayOptions, options, source, where)
-        path = Path(o.file)
-        if not path.is_absolute() and source is not None and is_file(Path(source).parent / path):
-            path = Path(source).parent / path
-        return cls(o, _load_trace(path, source, where), source, where)
+        return cls(o, _load_trace(o.trace_path(source), source, where), source, where)
 
     def reset(self, ctx: PluginContext) -> None:
         self._hold.reset(ctx)
