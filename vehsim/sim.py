@@ -82,14 +82,8 @@ def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto"
                   tyre_model=scenario.tyre_model)
     plant.reset(f.initial.state())
     sensors = SensorSuite(scenario.sensors, dt, f.seed)
-    # a chunk of rows, plus the rows before it the sensors may still read (lags)
-    keep = min(sensors.lookback, n)
-    n_columns = ch.N_TRUTH + len(sensors.names) + ECU_COLUMNS_ALLOWANCE
-    chunk = chunk_steps(n, n_columns, dt, record)
-    rec_rows = n if chunk == n else chunk + keep
-    store = None if chunk == n else ColumnStore.temporary(n, n_columns, store_dir, source=scenario.source,
-                                                          duration=f.duration)
-    ecu = EcuStack(scenario, dt, rec_rows)
+    record = _Record.for_run(scenario, n, sensors, plant, record, store_dir)
+    ecu = EcuStack(scenario, dt, record.rows)
     status, failure = "ok", None
     try:
         ecu.reset()
@@ -98,11 +92,7 @@ def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto"
     tick = ecu.tick_every
     # Load (or compile) the sensor kernel now, so the run's wall time measures simulation only.
     SensorSuite(scenario.sensors, dt, f.seed).sample(0, np.zeros((1, ch.N_TRUTH)), 0.0)
-
-    # Filled (not np.zeros) so the pages are mapped now, not by page faults inside the loop.
-    rec = np.full((rec_rows, ch.N_TRUTH), np.nan)
-    sensor_log = SignalLog("sensor", tuple(sensors.names), rec_rows // tick + 2)
-    base = written = 0  # step in rec[0]; first step not yet handed to the store
+    sensor_log = SignalLog("sensor", tuple(sensors.names), record.rows // tick + 2)
     bar = None
     if progress:
         from tqdm import tqdm   # only with a progress bar
@@ -114,15 +104,11 @@ def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto"
         with guarded() as interrupt, attached(plant):
             k = 0  # steps done
             while k < n and status == "ok":
-                if k - base == rec_rows:    # the chunk is full: hand it over, carry the rows sensors read
-                    store.append(_chunk(rec, base, written, k, sensor_log, ecu))
-                    written = k
-                    rec[:keep] = rec[rec_rows - keep:]
-                    base = k - keep
-                    plant.record_from(base)
+                if not record.room(k):
+                    record.roll(k, sensor_log, ecu)
                 # MuJoCo runs the steps up to the next ECU tick (step k = m tick + 1) in its own loop.
-                steps = min(1 if k == 0 else tick - (k - 1) % tick, n - k, base + rec_rows - k)
-                code = plant.advance(rec, steps)
+                steps = min(1 if k == 0 else tick - (k - 1) % tick, n - k, record.room(k))
+                code = plant.advance(record.rec, steps)
                 k += steps
                 if code == OK and bad_qacc.number:
                     code = BAD_QACC
@@ -133,7 +119,7 @@ def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto"
                 if last % tick:
                     continue
                 try:
-                    frame = sensors.sample(last, rec, ecu.demand.steering_wheel_angle, base)
+                    frame = sensors.sample(last, record.rec, ecu.demand.steering_wheel_angle, record.base)
                     sensor_log.add(last, sensors.values(frame))
                     command = ecu.tick(last, frame)
                 except PluginError as exc:  # a plug-in failed: stop, keep what was recorded
@@ -155,15 +141,52 @@ def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto"
     wall = time.perf_counter() - t0
     if bar is not None:
         bar.close()
-
-    last_chunk = _chunk(rec, base, written, plant.rows_recorded, sensor_log, ecu)
-    if store is None:
-        channels = last_chunk
-    else:
-        store.append(last_chunk)
-        channels = store
+    channels = record.finish(plant.rows_recorded, sensor_log, ecu)
     return RunResult(scenario, channels, status, failure, wall, ecu_timing=ecu.timing(),
                      units=sensors.units | ecu.units)
+
+
+class _Record:
+    """The truth rows of the run, or of its chunk in progress (``rec[j]``: step base + j),
+    and the store finished chunks go to (None: the whole run is one chunk, in memory)."""
+
+    def __init__(self, rows: int, keep: int, store: ColumnStore | None, plant: Plant):
+        # Filled (not np.zeros) so the pages are mapped now, not by page faults inside the loop.
+        self.rec = np.full((rows, ch.N_TRUTH), np.nan)
+        self.rows, self.keep, self.store, self.plant = rows, keep, store, plant
+        self.base = self.written = 0   # step in rec[0]; first step not yet in the store
+
+    @classmethod
+    def for_run(cls, scenario: Scenario, n: int, sensors: SensorSuite, plant: Plant, mode: str,
+                store_dir: Path | None) -> _Record:
+        n_columns = ch.N_TRUTH + len(sensors.names) + ECU_COLUMNS_ALLOWANCE
+        chunk = chunk_steps(n, n_columns, scenario.file.plant.dt, mode)
+        if chunk == n:
+            return cls(n, 0, None, plant)
+        store = ColumnStore.temporary(n, n_columns, store_dir, source=scenario.source,
+                                      duration=scenario.file.duration)
+        keep = min(sensors.lookback, n)     # rows before the chunk the sensors may still read (lags)
+        return cls(chunk + keep, keep, store, plant)
+
+    def room(self, k: int) -> int:
+        """Steps from step ``k`` until the chunk is full."""
+        return self.base + self.rows - k
+
+    def roll(self, k: int, sensor_log: SignalLog, ecu: EcuStack) -> None:
+        """The chunk is full at step ``k``: hand it to the store, carry the rows sensors read."""
+        self.store.append(_chunk(self.rec, self.base, self.written, k, sensor_log, ecu))
+        self.written = k
+        self.rec[:self.keep] = self.rec[self.rows - self.keep:]
+        self.base = k - self.keep
+        self.plant.record_from(self.base)
+
+    def finish(self, k_done: int, sensor_log: SignalLog, ecu: EcuStack):
+        """The run's channels (a dict, or the store with the last chunk in it)."""
+        last = _chunk(self.rec, self.base, self.written, k_done, sensor_log, ecu)
+        if self.store is None:
+            return last
+        self.store.append(last)
+        return self.store
 
 
 def _chunk(rec: np.ndarray, base: int, start: int, stop: int, sensor_log: SignalLog,
