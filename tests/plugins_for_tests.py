@@ -243,14 +243,8 @@ def _misbehave(fault: str) -> None:
                 pass
 
 
-class Faulty:
-    """An estimator (publishes ``x`` = t) that misbehaves as ``fault`` says in __init__,
-    reset or update (from ``at`` on); in update, ``none`` returns None."""
-
-    Options = FaultOptions
-    INPUTS = ()
-    OUTPUTS = (Signal("x", "s", "the time of the update"),)
-    SIGNALS = ()
+class _Misbehaving:
+    """Builds and resets as ``FaultOptions.where`` says: misbehaving in __init__ or reset."""
 
     def __init__(self, options: FaultOptions = FaultOptions()):
         self.rate_hz, self.options = options.rate_hz, options
@@ -260,6 +254,16 @@ class Faulty:
     def reset(self, ctx):
         if self.options.where == "reset":
             _misbehave(self.options.fault)
+
+
+class Faulty(_Misbehaving):
+    """An estimator (publishes ``x`` = t) that misbehaves as ``fault`` says in __init__,
+    reset or update (from ``at`` on); in update, ``none`` returns None."""
+
+    Options = FaultOptions
+    INPUTS = ()
+    OUTPUTS = (Signal("x", "s", "the time of the update"),)
+    SIGNALS = ()
 
     def update(self, t, sensors, inputs, last_command):
         o = self.options
@@ -349,19 +353,10 @@ class LooseRate(BadRate):
         self.rate_hz = options.rate_hz
 
 
-class FaultyDriver:
+class FaultyDriver(_Misbehaving):
     """A driver asking nothing, that misbehaves as ``fault`` says; ``nan``: a NaN torque demand."""
 
     Options = FaultOptions
-
-    def __init__(self, options: FaultOptions = FaultOptions()):
-        self.rate_hz, self.options = options.rate_hz, options
-        if options.where == "init":
-            _misbehave(options.fault)
-
-    def reset(self, ctx):
-        if self.options.where == "reset":
-            _misbehave(self.options.fault)
 
     def update(self, t, sensors):
         if self.options.where == "update" and t >= self.options.at:

@@ -178,3 +178,10 @@ def test_sigkill_while_writing_leaves_nothing_under_the_final_names(tmp_path):
     assert not [p.name for p in out.iterdir() if not p.name.startswith(".")]
     vehsim.run(_scenario(), out)
     _assert_complete(out)
+
+
+def test_run_interrupted_crosses_process_boundaries():
+    """A sweep's worker raises it; the pool pickles it back to the parent."""
+    import pickle
+    exc = pickle.loads(pickle.dumps(RunInterrupted(signal.SIGTERM)))
+    assert isinstance(exc, KeyboardInterrupt) and exc.exit_code == 143 and str(exc) == "interrupted by SIGTERM"

@@ -32,9 +32,12 @@ class RunInterrupted(KeyboardInterrupt):
     :class:`vehsim.sim.RunResult` (or None if it stopped before it had one)."""
 
     def __init__(self, signum: int, result=None):
+        super().__init__(signum)       # args = (signum,): it pickles (a sweep's worker process)
         self.signum = signum
         self.result = result
-        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+
+    def __str__(self) -> str:
+        return f"interrupted by {signal.Signals(self.signum).name}"
 
     @property
     def exit_code(self) -> int:
