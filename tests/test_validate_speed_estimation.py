@@ -91,3 +91,19 @@ def test_the_ecu_pitch_model_matches_the_plant(runs):
     measured = float(np.mean(res["pitch"][sel] / res["ax"][sel]))
     model = pitch_gradient(res.scenario.calibration)
     assert model == pytest.approx(measured, rel=0.1)
+
+
+def test_the_kalman_radius_does_not_walk_on_a_cornering_loop():
+    """Found by the 1 h soak (issue 10): on the DLC loop without GNSS the radius scale fell to
+    0.76 and vx ran 3.3 m/s low, because after each turn (where ax is not dv/dt: vy r) the
+    wheels corrected the speed partly through the radius. With the radius learning only after
+    ``radius_learning_settle`` of straight driving, two minutes of the soak course (two laps,
+    eight lane changes and four half turns, rough road) keep the scale within 5 % of the true
+    1 and the speed within 0.3 m/s RMS (measured 0.974 and 0.17 m/s; before: 0.892 and
+    0.92 m/s). A mitigation, not a cure: the scale still walks slowly (see the soak)."""
+    sc = vehsim.load_scenario(SCENARIOS / "soak_dlc_loop.toml", duration=120.0,
+                              **{"output.rrd": False, "output.parquet": False})
+    res = vehsim.run(sc)
+    assert res.ok, res.failure
+    rms, _ = _errors(res, "kalman")
+    assert abs(res["est.kalman.radius_scale"][-1] - 1.0) < 0.05 and rms < 0.3, (res["est.kalman.radius_scale"][-1], rms)

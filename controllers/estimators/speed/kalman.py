@@ -25,9 +25,12 @@ ExtendedKalmanFilter with the accepted rows). With every wheel out the filter in
 the accelerometer. The radius learns only while every wheel rolls almost freely and the car
 runs straight (small |ax|, torque-implied slip and yaw rate: in a corner the left/right
 spread of the wheel speeds, which depends on the radius through r B / (s R), is distorted
-by the load transfer's effect on the effective radii and would teach a wrong radius):
-otherwise it is a consider parameter (Schmidt-Kalman: not updated, its uncertainty and
-correlations kept). From wheels and ax alone it is observable only while the
+by the load transfer's effect on the effective radii and would teach a wrong radius), and
+only once that has held for ``radius_learning_settle``: a turn leaves a speed error (the
+prediction integrates ax, which is not dv/dt while vy r != 0) that the wheels must correct
+first, or the radius takes part of it at every turn and walks (a 1 h soak of lane changes
+and half turns without GNSS: scale 0.76, vx 24 % low, before the settle time). Otherwise it
+is a consider parameter (Schmidt-Kalman: not updated, its uncertainty and correlations kept). From wheels and ax alone it is observable only while the
 speed changes; with GNSS (``use_gnss``, when the sensor suite has it) it is observable at
 any speed: the GNSS ground speed is a direct measurement of v (latency bridged with ax).
 """
@@ -71,7 +74,10 @@ class KalmanSpeedOptions(RateOptions):
     radius_learning_slip: float = param(0.01, unit="-", lo=0.0, hi=1.0,
                                         doc="... and this torque-implied |slip| on every wheel ...")
     radius_learning_yaw_rate: float = param(0.03, unit="rad/s", lo=0.0, hi=10.0,
-                                            doc="... and this |yaw rate| (straight driving)")
+                                            doc="... and this |yaw rate| (straight driving) ...")
+    radius_learning_settle: float = param(1.0, unit="s", lo=0.0, hi=60.0,
+                                          doc="... held for this long (after a turn the wheels first "
+                                              "correct the speed, then the radius may learn)")
     reacquire_time: float = param(0.5, unit="s", lo=0.0, hi=60.0,
                                   doc="every wheel gated out this long while they agree with each "
                                       "other: the estimate has drifted, restart it from the wheels")
@@ -113,6 +119,7 @@ class KalmanSpeed:
         self._kf = kf
         self._started = False
         self._gated_for = 0.0    # s since a wheel last passed the gate
+        self._calm_for = 0.0     # s the radius-learning conditions have held
         self._gnss_rejected = 0  # GNSS fixes rejected in a row
 
     # measurement model h(x) and its Jacobian for the accepted wheels ``rows``: the wheel
@@ -170,9 +177,13 @@ class KalmanSpeed:
         if rows.size == 0:
             self._reacquire(sensors, a_m)
             return rows, nis
-        learn = (rows.size == 4 and abs(a_m) <= o.radius_learning_accel
-                 and float(np.max(np.abs(kappa))) <= o.radius_learning_slip
-                 and abs(sensors.yaw_rate) <= o.radius_learning_yaw_rate)
+        calm = (rows.size == 4 and abs(a_m) <= o.radius_learning_accel
+                and float(np.max(np.abs(kappa))) <= o.radius_learning_slip
+                and abs(sensors.yaw_rate) <= o.radius_learning_yaw_rate)
+        # Not at once: a turn leaves a speed error (ax is not dv/dt while vy r != 0) that the
+        # wheels must correct first, or the radius absorbs part of it at every turn.
+        self._calm_for = self._calm_for + self._period if calm else 0.0
+        learn = calm and self._calm_for > o.radius_learning_settle
         z_rows, h_rows, jac_rows, r_rows = z[rows].reshape(-1, 1), h[rows].reshape(-1, 1), jac[rows], np.diag(var[rows])
         if learn and o.estimate_radius:
             kf.update(z_rows, lambda x: jac_rows, lambda x: h_rows, R=r_rows)
