@@ -170,7 +170,7 @@ def _check_wheel_arrays(output, who: str) -> None:
         for name in names:
             v = getattr(output, name)
             try:
-                bad = math.isnan(sum(np.asarray(v, float).tolist())) and np.isnan(np.asarray(v, float)).any()
+                bad = any(x != x for x in np.asarray(v, float).tolist())     # x != x: NaN
             except (TypeError, ValueError):
                 bad = True
             if bad:
@@ -411,19 +411,22 @@ class EcuStack:
         the compute-time statistics keep counting them."""
         for log in self._logs():
             dropped = log.drop_before(step)
-            if log.prefix.startswith("ecu.") and dropped.size:
-                n, total, peak = self._compute.get(log.prefix, (0, 0.0, -math.inf))
-                self._compute[log.prefix] = (n + dropped.shape[0], total + float(dropped.sum()),
-                                             max(peak, float(dropped.max())))
+            if log.prefix.startswith("ecu."):
+                self._compute[log.prefix] = self._compute_stats(log.prefix, dropped[:, 0])
+
+    def _compute_stats(self, prefix: str, us: np.ndarray) -> tuple[int, float, float]:
+        """Count, sum and max [us] of a plug-in's compute times: those already dropped
+        (``_compute``) and ``us``."""
+        n, total, peak = self._compute.get(prefix, (0, 0.0, -math.inf))
+        if us.size:
+            n, total, peak = n + us.size, total + float(us.sum()), max(peak, float(us.max()))
+        return n, total, peak
 
     def timing(self) -> dict[str, dict]:
         """Per ECU plug-in: rate, updates, mean and max compute time per update [us]."""
         out = {}
         for unit in [u for u, _ in self.estimators] + self.layers:
-            us = unit.timing.rows[:, 0]
-            n, total, peak = self._compute.get(unit.timing.prefix, (0, 0.0, -math.inf))
-            n, total = n + us.size, total + float(us.sum())
-            peak = max(peak, float(us.max())) if us.size else peak
+            n, total, peak = self._compute_stats(unit.timing.prefix, unit.timing.rows[:, 0])
             out[unit.id] = {"rate_hz": 1.0 / (unit.every * self.dt), "updates": n,
                             "compute_us_mean": total / n if n else math.nan,
                             "compute_us_max": peak if n else math.nan}

@@ -136,7 +136,3 @@ class ColumnStore(MutableMapping):
 
     def __or__(self, other):
         return {**dict(self.items()), **other}
-
-    def rows_slice(self, names, lo: int, hi: int) -> dict[str, np.ndarray]:
-        """Rows lo..hi-1 of ``names`` as in-memory arrays (a writer's row group)."""
-        return {name: np.array(self[name][lo:hi]) for name in names}
