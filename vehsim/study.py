@@ -209,7 +209,49 @@ def compare(run_dirs: list[Path], out_dir: Path) -> tuple[str, list[Path]]:
     paths.append(out_dir / "compare_trajectory.png")
     fig.savefig(paths[1], dpi=100)
     plt.close(fig)
-    return md, paths
+    estimates = _estimates_png(names, loaded, out_dir / "compare_estimates.png")
+    return md, paths + ([estimates] if estimates else [])
+
+
+MAX_ESTIMATE_PLOTS = 8
+
+
+def _estimates_png(names, loaded, path: Path) -> Path | None:
+    """Every ECU estimate against its truth (``vehsim.channels.estimate_truth_pairs``), one
+    subplot per truth channel (the first MAX_ESTIMATE_PLOTS), the truth in black; None when
+    no run has an estimate with a recorded truth."""
+    import matplotlib.pyplot as plt
+
+    from vehsim.channels import estimate_truth_pairs
+
+    by_truth: dict[str, list[tuple[str, str]]] = {}
+    for name, (_, ch) in zip(names, loaded):
+        for est, truth in estimate_truth_pairs(ch):
+            if truth in ch:
+                by_truth.setdefault(truth, []).append((name, est))
+    truths = list(by_truth)[:MAX_ESTIMATE_PLOTS]
+    if not truths:
+        return None
+    cols = 2 if len(truths) > 1 else 1
+    rows = -(-len(truths) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(12, 2.8 * rows), sharex=True, squeeze=False)
+    for ax, truth in zip(axes.flat, truths):
+        first = next(ch for n, (_, ch) in zip(names, loaded) if truth in ch)
+        ax.plot(first["t"], first[truth], color="black", lw=2.0, label=f"{truth} (truth)")
+        for name, est in by_truth[truth]:
+            ch = loaded[names.index(name)][1]
+            ax.plot(ch["t"], ch[est], lw=1.0, label=est if len(names) == 1 else f"{name}: {est}")
+        ax.set_ylabel(truth)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    for ax in list(axes.flat)[len(truths):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 # ---- side by side in Rerun ------------------------------------------------------------------

@@ -1,0 +1,239 @@
+"""The friction estimators' measurement models (seed 000 eqs 12, 13) on the ECU's planar model.
+
+The state is the four wheel-road friction coefficients mu = [mu_fl, mu_fr, mu_rl, mu_rr]
+(eq 10), a random walk (eq 11), joined by nuisance parameters: the offsets of the chain's
+slip estimate, one per wheel b (4,) (radius errors, load transfer) and one common to all
+wheels c (the speed estimate's error); slices :data:`MU`, :data:`SLIP`, index
+:data:`COMMON`, the slip model kappa_i + b_i + c. The plug-ins keep them off by default (their
+options; :mod:`.plugin` says why) and carry the slip's uncertainty in the channels' noise
+instead. Why slip matters: the tyre turns a slip error into force through its slip
+stiffness, whatever mu; a 0.3 % error of the speed estimate (0.05 m/s at 60 km/h) or of a
+wheel's effective radius under load transfer is a slip error of 0.003, about 250 N on this
+car's front tyres, more than a friction change moves the force until the tyre nears its
+limit. In the linear range b is observable (the wheel's force measures its slip), near the
+limit mu is; in between they trade against each other. Given an
+:class:`OperatingPoint` (what the sensors and the estimator chain say about this instant),
+the predicted measurements of ``n`` states (n, 9) are pure functions of (state, operating
+point, model)::
+
+    tyre forces   Fx_i, Fy_i = MF(Fz_i, kappa_i + b_i + c, alpha_i; mu_i)  eqs 6-8, ECU .tir
+    loads         Fz_i from ax, ay                                          eq 5
+    z_x  = [ax, omega_dot_fl, ..., omega_dot_rr]                            eq 12
+           ax          = (sum Fx_body - drag) / m                           eq 1
+           omega_dot_i = (T_d,i - T_b,i - T_rr,i - R_i Fx_i) / I_w          eq 4
+    z_xy = [ax, ay, r, mu_fl - mu_fr, mu_rl - mu_rr]                        eq 13
+           ay          = sum Fy_body / m                                    eq 2
+           r           = r_prev + T Mz / I_z                                eq 3 over one period
+           mu_l - mu_r = the virtual measurements, "measured" as 0
+
+The yaw rate is predicted one ECU period ahead of the previous measured yaw rate by the yaw
+moment of eq 3: the state holds no yaw rate, so eq 13's r is in effect a measurement of the
+yaw acceleration. The seed does not say what the virtual measurements are measured against;
+here they are 0 with a wide noise (``side_difference_sigma``): a prior that the left and right
+roads are alike, which the wheels' own measurements overrule on split friction (a
+reconstruction, stated in the plug-in docs). T_b is the brake gain times the pressure, T_rr
+the tyre's rolling-resistance torque (QSY1), both against the spin.
+
+Every channel is expressed in units of its nominal noise (``sigma``): a filter's innovations
+are then dimensionless and the likelihoods of the two measurement sets (eq 25) comparable,
+whatever the channels' units (a Kalman filter's estimate does not change under such a scaling).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.common.magic_formula import LoadPoint, MagicFormula
+from controllers.common.planar import PlanarParams, longitudinal_acceleration, wheel_loads
+from vehsim.ecu_api import GRAVITY, Calibration, SensorFrame
+
+MEASUREMENT_SETS = ("longitudinal", "combined", "both")
+MU, SLIP, COMMON = slice(0, 4), slice(4, 8), 8   # state: friction, slip offset per wheel, common slip offset
+N_STATE = 9
+
+
+def slip_offsets(states: np.ndarray) -> np.ndarray:
+    """Each wheel's slip offset (..., 4): its own plus the common one."""
+    return states[..., SLIP] + states[..., COMMON, None]
+
+
+@dataclass(frozen=True, eq=False)
+class FrictionModel:
+    """The ECU's model for friction estimation: planar parameters (eqs 1-5), its Magic
+    Formula tyre (friction scaled by mu), brake gains [N m/bar] (4,), aerodynamic drag area
+    times air density / 2 [kg/m] and which wheels sit on the other side of the tyre file
+    (``side``: +1 / -1 per wheel)."""
+
+    planar: PlanarParams
+    tyre: MagicFormula
+    brake_gain: np.ndarray
+    drag: float
+    side: np.ndarray
+
+    @classmethod
+    def from_calibration(cls, cal: Calibration) -> FrictionModel:
+        v = cal.vehicle
+        file_left = cal.tyre.side.upper() == "LEFT"
+        side = np.array([1.0 if (w in ("fl", "rl")) == file_left else -1.0 for w in ("fl", "fr", "rl", "rr")])
+        return cls(PlanarParams.from_calibration(cal), MagicFormula.from_params(cal.tyre.params, v.wheel.mu_test),
+                   np.asarray(v.brake.gains, float), 0.5 * v.aero.air_density * v.aero.drag_area, side)
+
+
+@dataclass(frozen=True, eq=False)
+class OperatingPoint:
+    """One instant as the ECU knows it. Body frame, SI, per wheel (4,) fl fr rl rr.
+
+    vx, vy [m/s] CG velocity (estimates); yaw_rate, yaw_rate_prev [rad/s] measured now and at
+    the previous update; period [s]; ax, ay [m/s^2] body accelerations (ax pitch-compensated);
+    steer [rad]; fz [N] loads (eq 5); kappa [-] slip (estimate); alpha [rad] slip angles;
+    drive_torque, brake_torque [N m] (the brake torque and the rolling resistance, signed
+    against the spin); wheel_accel [rad/s^2] measured; tyre: the tyres' load-dependent Magic
+    Formula coefficients at ``fz``.
+    """
+
+    vx: float
+    vy: float
+    yaw_rate: float
+    yaw_rate_prev: float
+    period: float
+    ax: float
+    ay: float
+    steer: np.ndarray
+    fz: np.ndarray
+    kappa: np.ndarray
+    alpha: np.ndarray
+    drive_torque: np.ndarray
+    brake_torque: np.ndarray
+    wheel_accel: np.ndarray
+    tyre: LoadPoint
+
+
+def slip_angles(vx: float, vy: float, yaw_rate: float, steer: np.ndarray, wheel_xy: np.ndarray) -> np.ndarray:
+    """Slip angle of each wheel [rad] (4,), as the plant's tyre sees it: alpha = atan(v_y / |v_x|)
+    of the wheel centre's velocity in wheel axes (ISO-W: a positive alpha gives a negative Fy)."""
+    x, y = wheel_xy[:, 0], wheel_xy[:, 1]
+    c, s = np.cos(steer), np.sin(steer)
+    u, w = vx - yaw_rate * y, vy + yaw_rate * x
+    along, across = u * c + w * s, -u * s + w * c
+    return np.arctan(across / np.maximum(np.abs(along), 1.0))
+
+
+def operating_point(frame: SensorFrame, model: FrictionModel, vx: float, vy: float, kappa: np.ndarray,
+                    yaw_rate_prev: float, period: float) -> OperatingPoint:
+    """The operating point from the sensor frame and the chain's speed, lateral-velocity and
+    slip estimates (eq 5 for the loads at the measured accelerations)."""
+    p = model.planar
+    ax = longitudinal_acceleration(frame.ax, p.pitch_gradient)
+    fz = np.maximum(wheel_loads(ax, frame.ay, p), 0.0)
+    spin = np.sign(frame.wheel_speed)
+    against_spin = (model.brake_gain * np.maximum(frame.brake_pressure, 0.0)
+                    + model.tyre.rolling_resistance_torque(fz)) * spin
+    return OperatingPoint(vx, vy, frame.yaw_rate, yaw_rate_prev, period, ax, frame.ay, frame.steer, fz,
+                          np.asarray(kappa, float), slip_angles(vx, vy, frame.yaw_rate, frame.steer, p.wheel_xy),
+                          frame.motor_torque, against_spin, frame.wheel_accel, model.tyre.at_load(fz))
+
+
+def tyre_forces(mu: np.ndarray, offset: np.ndarray, op: OperatingPoint,
+                model: FrictionModel) -> tuple[np.ndarray, np.ndarray]:
+    """(Fx, Fy) [N] (n, 4) in wheel axes for friction ``mu`` (n, 4) and slip offsets (n, 4)."""
+    return op.tyre.forces(op.kappa + offset, op.alpha, mu, model.side)
+
+
+def predict(states: np.ndarray, op: OperatingPoint, model: FrictionModel, measurements: str) -> np.ndarray:
+    """Predicted measurements (n, k) of ``measurements`` (one of :data:`MEASUREMENT_SETS`;
+    "both" is z_x followed by z_xy's last four) for ``states`` (n, 9), not yet scaled."""
+    p = model.planar
+    mu = states[:, MU]
+    fx, fy = tyre_forces(mu, slip_offsets(states), op, model)
+    c, s = np.cos(op.steer), np.sin(op.steer)
+    fxb, fyb = c * fx - s * fy, s * fx + c * fy                          # eqs 1-3, per wheel
+    ax = (fxb.sum(axis=1) - model.drag * op.vx * abs(op.vx)) / p.m     # eq 1
+    cols = [ax]
+    if measurements in ("longitudinal", "both"):
+        spin = (op.drive_torque - op.brake_torque - p.radius * fx) / p.wheel_inertia   # eq 4
+        cols.extend(spin.T)
+    if measurements in ("combined", "both"):
+        xy = p.wheel_xy
+        mz = (xy[:, 0] * fyb - xy[:, 1] * fxb).sum(axis=1)               # eq 3
+        cols += [fyb.sum(axis=1) / p.m, op.yaw_rate_prev + op.period * mz / p.iz,
+                 mu[:, 0] - mu[:, 1], mu[:, 2] - mu[:, 3]]
+    return np.column_stack(cols)
+
+
+def measured(op: OperatingPoint, measurements: str) -> np.ndarray:
+    """The measurement vector of ``measurements`` at this operating point, not yet scaled."""
+    z = [op.ax]
+    if measurements in ("longitudinal", "both"):
+        z.extend(op.wheel_accel)
+    if measurements in ("combined", "both"):
+        z += [op.ay, op.yaw_rate, 0.0, 0.0]
+    return np.array(z)
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """Nominal noise std of the measured channels and of the chain's estimates the model takes
+    as inputs: ``accel`` [m/s^2] (ax, ay: sensor, drag, grade, roll), ``wheel_accel``
+    [rad/s^2], ``yaw_rate`` [rad/s], ``side_difference`` [-] (the virtual measurements),
+    ``slip`` [-] (of each wheel's slip estimate, beyond what the speed error makes of it),
+    ``speed`` [m/s] (of the speed estimate: a slip error of speed / vx) and ``slip_angle``
+    [rad] (of each slip angle, from the lateral velocity)."""
+
+    accel: float
+    wheel_accel: float
+    yaw_rate: float
+    side_difference: float
+    slip: float
+    speed: float
+    slip_angle: float
+
+
+def noise_sigma(measurements: str, noise: NoiseModel, op: OperatingPoint, model: FrictionModel,
+                stiffness: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """Noise std of each channel of ``measurements`` at this operating point (the scale of
+    :func:`predict`): the sensor's and what the uncertain inputs make of it, through the
+    tyre's local slip stiffness dFx/dkappa and cornering stiffness dFy/dalpha (``stiffness``,
+    (4,) each, :func:`local_stiffness`). Large in the tyre's linear range, where a slip
+    error moves the force and mu does not; small near the limit, where mu sets the force."""
+    p = model.planar
+    slip = math.hypot(noise.slip, noise.speed / max(abs(op.vx), 1.0))
+    dfx = np.abs(stiffness[0]) * slip                 # force error of each wheel [N]
+    dfy = np.abs(stiffness[1]) * noise.slip_angle
+    sig = [math.hypot(noise.accel, math.sqrt(float(dfx @ dfx)) / p.m)]
+    if measurements in ("longitudinal", "both"):
+        sig.extend(np.hypot(noise.wheel_accel, p.radius * dfx / p.wheel_inertia))
+    if measurements in ("combined", "both"):
+        moment = np.abs(p.wheel_xy[:, 0]) * dfy
+        sig += [math.hypot(noise.accel, math.sqrt(float(dfy @ dfy)) / p.m),
+                math.hypot(noise.yaw_rate, op.period * math.sqrt(float(moment @ moment)) / p.iz),
+                noise.side_difference, noise.side_difference]
+    return np.array(sig)
+
+
+def local_stiffness(state: np.ndarray, op: OperatingPoint, model: FrictionModel,
+                    dk: float = 1e-3, da: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """(dFx/dkappa [N], dFy/dalpha [N/rad]) (4,) of each tyre at the estimate ``state`` (9,),
+    by central differences (the four evaluations in one call)."""
+    kappa = op.kappa + slip_offsets(state) + np.array([[dk], [-dk], [0.0], [0.0]])
+    alpha = op.alpha + np.array([[0.0], [0.0], [da], [-da]])
+    fx, fy = op.tyre.forces(kappa, alpha, state[MU], model.side)
+    return (fx[0] - fx[1]) / (2 * dk), (fy[2] - fy[3]) / (2 * da)
+
+
+def utilisation(frame_force_x: np.ndarray, op: OperatingPoint, mu: np.ndarray, model: FrictionModel) -> np.ndarray:
+    """How much of the estimated friction each wheel uses (4,) [-]: its longitudinal force as
+    its wheel dynamics measure it (``frame_force_x`` [N]) and its share of the lateral force
+    m a_y in proportion to its load, over mu Fz. Model-free but for the scaling: a road
+    slipperier than the estimate shows as a utilisation of mu_true / mu_estimate or more."""
+    fz = np.maximum(op.fz, 0.05 * model.planar.m * GRAVITY / 4)
+    lateral = model.planar.m * op.ay * fz / fz.sum()
+    return np.hypot(frame_force_x, lateral) / (np.maximum(mu, 1e-3) * fz)
+
+
+def measured_longitudinal_force(op: OperatingPoint, model: FrictionModel) -> np.ndarray:
+    """Each wheel's Fx [N] (4,) from its dynamics, eq 4 solved for it: (T_d - T_b - I_w omega_dot) / R."""
+    p = model.planar
+    return (op.drive_torque - op.brake_torque - p.wheel_inertia * op.wheel_accel) / p.radius
