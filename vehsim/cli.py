@@ -5,6 +5,8 @@
     vehsim info VEHICLE [--json] | vehsim info --plugin NAME [--json]
     vehsim tyre eval TIR --inputs IN.csv --out OUT.csv [--mode 111]
     vehsim tyre plot TIR --out DIR
+    vehsim tyre fit DATA --out FIT.tir [--start START.tir] [--seed N] [--groups fx,fy,gxa,gyk]
+                    [--generations N] [--population N] [--report DIR] [--quiet]
     vehsim bench [--json] [--scenario S] [--duration S] [--ecu-scenario S] [--no-ecu]
     vehsim validate [--out DIR] [--quick]
     vehsim sweep SCENARIO --grid key.path=v1,v2 [--grid ...] [--jobs N] [--out DIR]
@@ -182,9 +184,29 @@ def cmd_tyre(args) -> int:
     if args.tyre_cmd == "eval":
         eval_csv(args.tir, args.inputs, args.out, use_mode=args.mode)
         print(f"wrote {args.out}")
+    elif args.tyre_cmd == "fit":
+        return _tyre_fit(args)
     else:
         for path in plot_curves(MagicFormulaTyre.from_tir(args.tir), args.out):
             print(f"wrote {path}")
+    return 0
+
+
+def _tyre_fit(args) -> int:
+    from vehsim.config import from_mapping
+    from vehsim.tyre.fit import FitOptions, fit_tyre
+
+    given = {"seed": args.seed, "generations": args.generations, "population": args.population,
+             "use_mode": args.mode, "progress": not args.quiet and sys.stderr.isatty()}
+    if args.groups is not None:
+        given["groups"] = [g.strip() for g in args.groups.split(",") if g.strip()]
+    opts = from_mapping(FitOptions, {k: v for k, v in given.items() if v is not None}, "vehsim tyre fit")
+    result, paths = fit_tyre(args.data, args.out, start=args.start, options=opts, report_dir=args.report)
+    if not args.quiet:
+        for g in result.groups:
+            print(f"  {g.group.name:4s} {g.group.title:22s} {g.n_rows:5d} rows  RMS {g.rms:8.1f} N = "
+                  f"{100 * g.rms / g.peak:5.2f} % of peak (start {100 * g.rms_start / g.peak:.2f} %)")
+        print(f"wrote {paths['tir']}; report in {paths['json'].parent}")
     return 0
 
 
@@ -290,7 +312,7 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("--json", action="store_true")
     i.set_defaults(func=cmd_info)
 
-    t = sub.add_parser("tyre", help="evaluate or plot a .tir tyre")
+    t = sub.add_parser("tyre", help="evaluate, plot or fit a .tir tyre")
     tsub = t.add_subparsers(dest="tyre_cmd", required=True)
     te = tsub.add_parser("eval", help="MFeval-style evaluation of a CSV of inputs")
     te.add_argument("tir")
@@ -300,6 +322,19 @@ def build_parser() -> argparse.ArgumentParser:
     tp = tsub.add_parser("plot", help="force and moment curves (PNG)")
     tp.add_argument("tir")
     tp.add_argument("--out", required=True)
+    tf = tsub.add_parser("fit", help="fit Magic Formula force parameters to measured forces (GA-RLS)")
+    tf.add_argument("data", help="CSV with columns Fz kappa alpha gamma Vx Fx Fy [P] (SI; the output of "
+                                 "vehsim tyre eval), or a run's timeseries.parquet")
+    tf.add_argument("--out", required=True, help="fitted .tir")
+    tf.add_argument("--start", help="start .tir or bundled tyre; its other parameters are copied "
+                                    "(default ev_225_55R17, MF 6.1)")
+    tf.add_argument("--seed", type=int, help="GA seed (default 0)")
+    tf.add_argument("--groups", help="comma-separated subset of fx,fy,gxa,gyk (default all)")
+    tf.add_argument("--generations", type=int, help="GA generations per group (default 60)")
+    tf.add_argument("--population", type=int, help="GA population (default 40)")
+    tf.add_argument("--mode", type=int, help="MFeval useMode of the data (default 111)")
+    tf.add_argument("--report", help="report directory (default <out stem>_report next to --out)")
+    tf.add_argument("--quiet", action="store_true")
     t.set_defaults(func=cmd_tyre)
 
     s = sub.add_parser("sweep", help="run a grid of scenario variants, with a summary table")
