@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-
 REPO = Path(__file__).resolve().parents[1]
 # the reference folder beside the checkout; VEHSIM_SHARED points elsewhere (a worktree)
 SHARED = Path(os.environ.get("VEHSIM_SHARED") or REPO.parent / "shared")

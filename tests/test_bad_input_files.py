@@ -223,6 +223,48 @@ def test_names_the_system_cannot_look_up(tmp_path, capsys, field):
         assert f"{field} = " in err and "not found" in err
 
 
+# ---- vehsim tyre fit ------------------------------------------------------------------------
+FIT_HEADER = "Fz[N],kappa[-],alpha[rad],gamma[rad],Vx[m/s],Fx[N],Fy[N]\n"
+
+
+@pytest.mark.parametrize(("text", "args", "expected"), [
+    ("", (), "header = '': a header row with columns Fz kappa alpha gamma Vx Fx Fy"),
+    ("Fz,kappa,alpha,gamma,Vx,Fx\n4000,0,0,0,20,0\n", (), "must contain column 'Fy'"),
+    (FIT_HEADER, (), "rows = 0: a header row"),
+    (FIT_HEADER + "4000,0.1,0,0,20,x,0\n", (), "row 2 column Fx = 'x': a number"),
+    (FIT_HEADER + "4000,0.1,0,0,20,nan,0\n", (), "row 2 column Fx = 'nan': a finite number"),
+    (FIT_HEADER + "-5,0.1,0,0,20,1,0\n", (), "row 2 column Fz = -5.0: allowed >= 0 N"),
+    (FIT_HEADER + "".join(f"4000,{k / 100},0.1,0,20,{k},-900\n" for k in range(1, 40)), (),
+     "rows for group fx (pure longitudinal) = 0: at least 22 rows with |alpha| <= 0.005 rad"),
+    (FIT_HEADER + "4000,0.1,0,0,20,1,0\n", ("--groups", "fx,lateral"), "groups[1] = 'lateral': must be one of"),
+    (FIT_HEADER + "4000,0.1,0,0,20,1,0\n", ("--population", "2"), "population = 2: allowed [4, 100000]"),
+    (FIT_HEADER + "4000,0.1,0,0,20,1,0\n", ("--start", "no_such_tyre"), "--start = 'no_such_tyre': tyre file not found"),
+])
+def test_tyre_fit_bad_input(tmp_path, capsys, text, args, expected):
+    """Bad data or options: exit 2, the file, field, value and what is allowed; nothing written."""
+    data = tmp_path / "data.csv"
+    data.write_text(text)
+    code = main(["tyre", "fit", str(data), "--out", str(tmp_path / "fit.tir"), "--quiet", *args])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("vehsim: error: ") and "Traceback" not in err, err
+    assert expected in err, err
+    assert not (tmp_path / "fit.tir").exists()
+
+
+def test_tyre_fit_bad_files(tmp_path, capsys):
+    """A missing data file, a Parquet file without the per-wheel channels, a corrupt one."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    pq.write_table(pa.table({"t": [0.0, 0.1], "vx": [20.0, 20.0]}), tmp_path / "timeseries.parquet")
+    (tmp_path / "bad.parquet").write_bytes(b"PAR1 not really")
+    for path, expected in ((tmp_path / "none.csv", "file = "), (tmp_path / "timeseries.parquet", "channel = 'fz_fl'"),
+                           (tmp_path / "bad.parquet", "a readable Parquet file")):
+        assert main(["tyre", "fit", str(path), "--out", str(tmp_path / "f.tir"), "--quiet"]) == 2
+        err = capsys.readouterr().err
+        assert str(path) in err and expected in err and "Traceback" not in err, err
+
+
 # ---- the exit code and stderr of the command ---------------------------------------------
 @pytest.mark.parametrize("case", ["not_utf8", "nested", "fnomin"])
 def test_subprocess_exit_2_without_traceback(tmp_path, case):

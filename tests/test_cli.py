@@ -1,4 +1,4 @@
-"""The command line: run, list, info, tyre eval/plot, bench."""
+"""The command line: run, list, info, tyre eval/plot/fit, bench."""
 
 from __future__ import annotations
 
@@ -80,6 +80,39 @@ def test_tyre_plot(tmp_path):
     assert main(["tyre", "plot", str(TYRE), "--out", str(tmp_path)]) == 0
     pngs = sorted(tmp_path.glob("*.png"))
     assert len(pngs) >= 3 and all(p.stat().st_size > 10_000 for p in pngs)
+
+
+def test_tyre_fit_takes_the_output_of_tyre_eval(tmp_path, capsys):
+    """eval -> fit on the CSV as eval writes it (units in the header, MFeval's columns): a .tir,
+    fit.json, report.md and one PNG per group; the pure lateral group alone on request. The
+    fitted file is TYRE's own data refitted from another start (population 8, 4 generations:
+    the CLI path, not the accuracy, which tests/test_validate_tyre_fit.py checks)."""
+    from vehsim.tyre.fit_data import slip_grid, write_columns_csv
+
+    tyre = MagicFormulaTyre.from_tir(TYRE)
+    grid = write_columns_csv(slip_grid(tyre.fnomin, tyre.longvl, loads=(0.6, 1.2)), tmp_path / "grid.csv")
+    data = tmp_path / "data.csv"
+    assert main(["tyre", "eval", str(TYRE), "--inputs", str(grid), "--out", str(data)]) == 0
+    out = tmp_path / "fit.tir"
+    assert main(["tyre", "fit", str(data), "--out", str(out), "--start", "pacejka_205_60R15", "--seed", "3",
+                 "--generations", "4", "--population", "8", "--report", str(tmp_path / "rep")]) == 0
+    text = capsys.readouterr().out
+    assert "fx" in text and "% of peak" in text and f"wrote {out}" in text
+    report = json.loads((tmp_path / "rep" / "fit.json").read_text())
+    assert [g["name"] for g in report["groups"]] == ["fx", "fy", "gxa", "gyk"]
+    assert report["options"]["seed"] == 3 and report["start"].endswith("pacejka_205_60R15.tir")
+    for g in report["groups"]:
+        assert g["rms_pct_of_peak"] <= g["rms_start_pct_of_peak"] and len(g["parameters"]) == len(
+            {p["key"] for p in g["parameters"]})
+        assert (tmp_path / "rep" / f"fit_{g['name']}.png").stat().st_size > 10_000
+    assert "| PKY1 |" in (tmp_path / "rep" / "report.md").read_text()
+    fitted = MagicFormulaTyre.from_tir(out)
+    assert fitted.fittyp == 6 and fitted.param("PKY1") == pytest.approx(
+        next(p["fitted"] for p in report["groups"][1]["parameters"] if p["key"] == "PKY1"), rel=1e-9)
+    assert main(["tyre", "fit", str(data), "--out", str(tmp_path / "fy.tir"), "--groups", "fy",
+                 "--generations", "2", "--population", "6", "--quiet"]) == 0
+    report = json.loads((tmp_path / "fy_report" / "fit.json").read_text())
+    assert [g["name"] for g in report["groups"]] == ["fy"]
 
 
 def test_bench_json(capsys):

@@ -19,11 +19,12 @@ import time
 
 import numpy as np
 import pytest
-
 from conftest import REPO, SCENARIOS, SHARED
-from vehsim.tyre.fit import FitOptions, fit_parameters
+
+from vehsim.tyre.fit import FitOptions, fit_parameters, fit_tyre
 from vehsim.tyre.fit_data import ForceData, slip_grid
-from vehsim.tyre.fit_groups import BOUNDS, GROUPS, SIGNED
+from vehsim.tyre.fit_groups import BOUNDS, SIGNED
+from vehsim.tyre.fit_report import curve_errors
 from vehsim.tyre.magic_formula import INDEX, MagicFormulaTyre
 from vehsim.tyre.tir_write import write_tir
 
@@ -49,22 +50,6 @@ def _measure(tyre: MagicFormulaTyre, noise: float = 0.0, loads=(0.5, 1.0, 1.5), 
     for f in ("Fx", "Fy"):
         cols[f] = r[f] + noise * np.max(np.abs(r[f])) * rng.standard_normal(len(r[f]))
     return ForceData(REPO / "synthetic.csv", cols)
-
-
-def curve_errors(truth: MagicFormulaTyre, p_fit: np.ndarray) -> dict[str, float]:
-    """RMS of fitted - true force per group, % of the group's true peak, on the dense grid."""
-    g = slip_grid(truth.fnomin, truth.longvl, loads=(0.5, 0.75, 1.0, 1.25, 1.5))
-    args = (g["Fz"], g["kappa"], g["alpha"], g["gamma"], g["phit"], g["Vx"])
-    true = truth.evaluate(*args, use_mode=111)
-    fit = MagicFormulaTyre(truth.name, truth.source, int(p_fit[INDEX["FITTYP"]]), "", p_fit).evaluate(*args)
-    rows = {"pure_x": g["alpha"] == 0.0, "pure_y": g["kappa"] == 0.0}
-    rows["combined"] = ~rows["pure_x"] & ~rows["pure_y"]
-    out = {}
-    for grp in GROUPS:
-        m = rows[grp.rows]
-        err = fit[grp.force][m] - true[grp.force][m]
-        out[grp.name] = 100.0 * np.sqrt(np.mean(err ** 2)) / np.max(np.abs(true[grp.force][m]))
-    return out
 
 
 def _fit(truth: MagicFormulaTyre, start: MagicFormulaTyre, opts: FitOptions, noise: float = 0.0):
@@ -149,7 +134,12 @@ def test_fits_an_mf52_tyre_in_the_mf61_form(path):
 
 def test_fitted_file_runs_in_the_plant_and_the_ecu(tmp_path):
     """The CLI's fitted .tir reads in the plant, drives a short run as the scenario's tyre and
-    calibrates the ECU (``[ecu] tyre``)."""
+    calibrates the ECU (``[ecu] tyre``); that run's timeseries.parquet (four wheels stacked,
+    the right ones mirrored to the file's side, roll camber) fits back: pure lateral group from
+    another start (the MF 5.2 book tyre), in-sample RMS below 1 % of peak (population 12, 8
+    generations, 400 of the run's samples)."""
+    import json
+
     import vehsim
     from vehsim.cli import main
     from vehsim.tyre.fit_data import write_columns_csv
@@ -165,5 +155,10 @@ def test_fitted_file_runs_in_the_plant_and_the_ecu(tmp_path):
     sc = vehsim.load_scenario(SCENARIOS / "step_steer.toml", duration=1.0,
                               **{"tyre.file": str(out), "ecu.tyre": str(out), "output.rrd": False})
     assert sc.tyre.source == out and sc.calibration.tyre.source == str(out)
-    res = vehsim.run(sc)
+    res = vehsim.run(sc, out=tmp_path / "run")
     assert res.status == "ok" and np.all(np.isfinite(res["fy_fl"]))
+    fit_tyre(tmp_path / "run" / "timeseries.parquet", tmp_path / "back.tir", start="pacejka_205_60R15",
+             options=FitOptions(groups=("fy",), generations=8, population=12, max_rows=400, refine_starts=1))
+    fy = json.loads((tmp_path / "back_report" / "fit.json").read_text())["groups"][0]
+    assert fy["name"] == "fy" and fy["rows"] == 400 and not fy["frozen"].get("PKY6")   # camber varies
+    assert fy["rms_pct_of_peak"] < 1.0 < fy["rms_start_pct_of_peak"], fy

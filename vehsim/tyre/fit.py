@@ -67,7 +67,9 @@ class FitOptions:
     sbx_eta: float = param(15.0, lo=0.0, doc="SBX distribution index")
     sbx_prob: float = param(0.9, lo=0.0, hi=1.0, doc="crossover probability")
     pm_eta: float = param(20.0, lo=0.0, doc="polynomial mutation distribution index")
-    ls_max_nfev: int = param(100, lo=1, doc="least-squares evaluations per parameter (times p)")
+    ls_max_nfev: int = param(8, lo=1, doc="least-squares iterations per parameter (each costs p + 1 "
+                             "model evaluations)")
+    max_rows: int = param(1500, lo=10, doc="rows per group at most (more: evenly thinned, e.g. a 1 kHz run)")
     refine_starts: int = param(3, lo=1, doc="GA individuals (best first) the refinement starts from")
     progress: bool = param(False, doc="a progress bar per group on stderr")
 
@@ -116,6 +118,17 @@ def group_rows(data: ForceData, group: Group, opts: FitOptions) -> np.ndarray:
     pure_x = np.abs(data["alpha"]) <= opts.alpha_tol
     pure_y = np.abs(data["kappa"]) <= opts.kappa_tol
     return {"pure_x": pure_x, "pure_y": pure_y, "combined": ~pure_x & ~pure_y}[group.rows]
+
+
+def thinned(mask: np.ndarray, limit: int) -> np.ndarray:
+    """``mask`` keeping at most ``limit`` of its rows, evenly spaced (deterministic): the samples
+    of a run are strongly correlated, and the cost grows with the rows."""
+    (idx,) = np.nonzero(mask)
+    if len(idx) <= limit:
+        return mask
+    out = np.zeros_like(mask)
+    out[idx[np.linspace(0, len(idx) - 1, limit).round().astype(int)]] = True
+    return out
 
 
 def model_inputs(data: ForceData, p: np.ndarray) -> np.ndarray:
@@ -239,7 +252,7 @@ def refine(model: GroupModel, starts, lo, hi, opts: FitOptions) -> tuple[np.ndar
 def fit_group(p: np.ndarray, group: Group, data: ForceData, opts: FitOptions, fittyp: int) -> GroupFit:
     """Fit one group on its rows of ``data`` with the other parameters at ``p``."""
     t0 = time.perf_counter()
-    rows = data.subset(group_rows(data, group, opts))
+    rows = data.subset(thinned(group_rows(data, group, opts), opts.max_rows))
     where = {"pure_x": f"|alpha| <= {opts.alpha_tol:g} rad", "pure_y": f"|kappa| <= {opts.kappa_tol:g}",
              "combined": f"|alpha| > {opts.alpha_tol:g} rad and |kappa| > {opts.kappa_tol:g}"}[group.rows]
     if len(rows) < 2 * len(group.keys):
@@ -304,7 +317,7 @@ def fit_parameters(p_start: np.ndarray, data: ForceData, opts: FitOptions) -> Fi
     # up to Gxa, Gyk ~ 1 at the pure rows' small other slip)
     final = []
     for g in fits:
-        rows = data.subset(group_rows(data, g.group, opts))
+        rows = data.subset(thinned(group_rows(data, g.group, opts), opts.max_rows))
         model = GroupModel(p, g.keys, data=rows, force=g.group.force, use_mode=opts.use_mode)
         final.append(replace(g, rms=model.rms(g.fitted)))
     return FitResult(p_start=p_start.copy(), p_fit=p, groups=tuple(final), options=opts, values=values)

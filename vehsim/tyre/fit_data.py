@@ -44,7 +44,7 @@ class ForceData:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name]
 
-    def subset(self, mask: np.ndarray) -> "ForceData":
+    def subset(self, mask: np.ndarray) -> ForceData:
         return ForceData(self.source, {k: v[mask] for k, v in self.columns.items()}, self.dropped)
 
 
@@ -115,7 +115,7 @@ def _read_parquet(path: Path, side: str) -> dict[str, np.ndarray]:
         parts["Vx"].append(col["vx"])
     data = {n: np.concatenate(v) for n, v in parts.items()}
     keep = np.abs(data["Vx"]) >= MIN_SPEED
-    for n, v in data.items():
+    for v in data.values():
         keep &= np.isfinite(v)
     data = {n: v[keep] for n, v in data.items()}
     data["P"] = np.full(len(data["Fz"]), np.nan)

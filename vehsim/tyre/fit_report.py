@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fit import FitOptions, FitResult, GroupFit, GroupModel, group_rows
+from .fit import FitOptions, FitResult, GroupFit, GroupModel, group_rows, thinned
 from .fit_data import ForceData
 
 MAX_CURVES = 10  # distinct values of the other slip drawn as separate curves (else a scatter)
@@ -32,6 +32,28 @@ def load_levels(fz: np.ndarray) -> list[tuple[float, np.ndarray]]:
         mask = (fz >= edges[i]) & ((fz < edges[i + 1]) if i < 2 else (fz <= edges[i + 1]))
         if mask.any():
             out.append((float(np.median(fz[mask])), mask))
+    return out
+
+
+def curve_errors(truth, p_fit: np.ndarray, loads=(0.5, 0.75, 1.0, 1.25, 1.5)) -> dict[str, float]:
+    """RMS of fitted - true force per group, % of the group's true peak |force|, noise-free on
+    :func:`~vehsim.tyre.fit_data.slip_grid` at ``loads`` x FNOMIN of ``truth`` (a
+    MagicFormulaTyre): how well the fitted parameters ``p_fit`` reproduce known curves."""
+    from .fit_data import slip_grid
+    from .fit_groups import GROUPS
+    from .magic_formula import INDEX, MagicFormulaTyre
+
+    g = slip_grid(truth.fnomin, truth.longvl, loads=loads)
+    args = (g["Fz"], g["kappa"], g["alpha"], g["gamma"], g["phit"], g["Vx"])
+    true = truth.evaluate(*args, use_mode=111)
+    fitted = MagicFormulaTyre(truth.name, truth.source, int(p_fit[INDEX["FITTYP"]]), "", p_fit).evaluate(*args)
+    rows = {"pure_x": g["alpha"] == 0.0, "pure_y": g["kappa"] == 0.0}
+    rows["combined"] = ~rows["pure_x"] & ~rows["pure_y"]
+    out = {}
+    for grp in GROUPS:
+        m = rows[grp.rows]
+        err = fitted[grp.force][m] - true[grp.force][m]
+        out[grp.name] = float(100.0 * np.sqrt(np.mean(err ** 2)) / np.max(np.abs(true[grp.force][m])))
     return out
 
 
@@ -53,10 +75,10 @@ def _group_json(g: GroupFit) -> dict:
 
 def _markdown(summary: dict) -> str:
     lines = [f"# vehsim tyre fit: {Path(summary['data']).name}", "",
-             f"Data `{summary['data']}` ({summary['rows']} rows, {summary['dropped']} unloaded rows "
+             (f"Data `{summary['data']}` ({summary['rows']} rows, {summary['dropped']} unloaded rows "
              f"dropped), start `{summary['start']}`, result `{summary['tir']}`; seed "
              f"{summary['options']['seed']}, {summary['options']['generations']} generations x "
-             f"{summary['options']['population']}; {summary['seconds']:.1f} s.", ""]
+             f"{summary['options']['population']}; {summary['seconds']:.1f} s."), ""]
     if summary["ranges_widened"]:
         lines += ["Validity ranges widened to cover the data: " + ", ".join(
             f"{k} = {v:.6g}" for k, v in summary["ranges_widened"].items()), ""]
@@ -84,7 +106,7 @@ def plot_group(g: GroupFit, data: ForceData, p_fit: np.ndarray, opts: FitOptions
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = data.subset(group_rows(data, g.group, opts))
+    rows = data.subset(thinned(group_rows(data, g.group, opts), opts.max_rows))
     model = GroupModel(p_fit, g.keys, rows, g.group.force, opts.use_mode).force(g.fitted)
     measured = rows[g.group.force]
     x_name, other = ("alpha", "kappa") if g.group.name == "fy" else ("kappa", "alpha")
