@@ -238,6 +238,8 @@ FIT_HEADER = "Fz[N],kappa[-],alpha[rad],gamma[rad],Vx[m/s],Fx[N],Fy[N]\n"
      "rows for group fx (pure longitudinal) = 0: at least 22 rows with |alpha| <= 0.005 rad"),
     (FIT_HEADER + "4000,0.1,0,0,20,1,0\n", ("--groups", "fx,lateral"), "groups[1] = 'lateral': must be one of"),
     (FIT_HEADER + "4000,0.1,0,0,20,1,0\n", ("--population", "2"), "population = 2: allowed [4, 100000]"),
+    (FIT_HEADER + "4000,0.1,0,0,20,1,0\n", ("--groups", ","), "groups = []: must be an array of at least 1"),
+    (FIT_HEADER + "4000,0.1,0,0,20,1,0\n", ("--mode", "333"), "--mode = 333: one of (111"),
     (FIT_HEADER + "4000,0.1,0,0,20,1,0\n", ("--start", "no_such_tyre"), "--start = 'no_such_tyre': tyre file not found"),
 ])
 def test_tyre_fit_bad_input(tmp_path, capsys, text, args, expected):

@@ -196,3 +196,23 @@ def test_project_tyres_load(name, fittyp, version):
     assert "$ book" in text and "$ assumed" in text   # provenance marks present
     t = MagicFormulaTyre.from_tir(path)
     assert (t.fittyp, t.version) == (fittyp, version)
+
+
+def test_write_tir_replaces_and_adds_values(tmp_path):
+    """vehsim.tyre.tir_write: a copy of the template with values replaced in place (comments
+    and the rest kept), keys the template lacks added to their section; it reads back equal."""
+    from vehsim.tyre.tir_write import write_tir
+
+    template = tmp_path / "t.tir"
+    text = (MODELS / "ev_225_55R17.tir").read_text()
+    template.write_text("\n".join(ln for ln in text.splitlines() if not ln.startswith(("PKY7", "RBY4"))) + "\n")
+    out = write_tir(template, {"PKY1": -31.25, "PKY7": 0.125, "RBY4": 3.5, "FZMAX": 12345.0}, tmp_path / "o.tir",
+                    header="fitted\nby a test")
+    lines = out.read_text().splitlines()
+    assert lines[:2] == ["$ fitted", "$ by a test"]
+    tyre, start = MagicFormulaTyre.from_tir(out), MagicFormulaTyre.from_tir(MODELS / "ev_225_55R17.tir")
+    assert (tyre.param("PKY1"), tyre.param("PKY7"), tyre.param("RBY4"), tyre.param("FZMAX")) == (-31.25, 0.125, 3.5, 12345.0)
+    assert tyre.param("PCX1") == start.param("PCX1") and tyre.param("VERTICAL_STIFFNESS") == start.param("VERTICAL_STIFFNESS")
+    tir = read_tir(out)
+    assert tir.get("LATERAL_COEFFICIENTS", "PKY7") == 0.125 and tir.get("VERTICAL_FORCE_RANGE", "FZMAX") == 12345.0
+    assert any(ln.startswith("PKY1") and "$" in ln for ln in lines)      # the comment kept

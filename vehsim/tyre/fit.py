@@ -20,7 +20,8 @@ roulette's mild pressure does not lose the best individual. The initial populati
 (uniform in the bounds) plus the start file's vector, so the GA never ends worse than the start.
 
 Stage 2, refinement: bounded nonlinear least squares (scipy ``least_squares``, trust-region
-reflective) from the GA optimum, on the same residuals. The seed allows recursive least squares
+reflective) on the same residuals, from the GA optimum and its two runners-up (they may sit in
+other valleys; the best end point is kept). The seed allows recursive least squares
 on the linearised model or quadratic programming; TRF is the bounded Gauss-Newton iteration
 (the same linearisation, re-linearised each step, with a trust region) and stops at a point
 satisfying the first-order (KKT) conditions of the bounded problem, which RLS does not
@@ -45,7 +46,7 @@ from vehsim.errors import ConfigError
 
 from .fit_data import ForceData
 from .fit_groups import GROUP_NAMES, GROUPS, Group, bounds
-from .magic_formula import INDEX, N_OUT, OUT_FX, OUT_FY, _evaluate_rows
+from .magic_formula import INDEX, N_OUT, OUT_FX, OUT_FY, VALID_USE_MODES, _evaluate_rows
 
 #: The keys a group's data cannot identify at a single load (their dfz / load-shape terms).
 LOAD_TERMS = frozenset({"PDX2", "PEX2", "PKX2", "PKX3", "PDY2", "PEY2", "PKY2", "PKY4", "PKY7", "PHY2",
@@ -60,7 +61,8 @@ class FitOptions:
     generations: int = param(60, lo=1, hi=100000, doc="GA generations per group")
     population: int = param(40, lo=4, hi=100000, doc="GA population size")
     seed: int = param(0, lo=0, hi=2 ** 32 - 1, doc="GA random seed")
-    groups: tuple[str, ...] = param(GROUP_NAMES, choices=GROUP_NAMES, doc="groups to fit, in this order")
+    groups: tuple[str, ...] = param(GROUP_NAMES, choices=GROUP_NAMES, min_items=1,
+                                    doc="groups to fit (fitted in the order of GROUPS)")
     use_mode: int = param(111, doc="MFeval useMode the data was produced with")
     alpha_tol: float = param(0.005, unit="rad", lo=0.0, hi=0.1, doc="|alpha| of a pure longitudinal row")
     kappa_tol: float = param(0.005, unit="-", lo=0.0, hi=0.1, doc="|kappa| of a pure lateral row")
@@ -282,17 +284,27 @@ def fit_group(p: np.ndarray, group: Group, data: ForceData, opts: FitOptions, fi
                     ls_evaluations=n_ls)
 
 
-def covering_ranges(p: np.ndarray, data: ForceData) -> dict[str, float]:
-    """The validity ranges of ``p`` widened to cover the data (the model limits its inputs
-    to them with useMode 1xx: a fit must not be clipped), with a 10 % margin."""
+def data_conditions(p: np.ndarray, data: ForceData) -> dict[str, float]:
+    """The file values the data fixes besides the fitted groups: the validity ranges widened to
+    cover the data (the model limits its inputs to them with useMode 1xx: a fit must not be
+    clipped; 10 % margin), and INFLPRES = the data's pressure where it has one (e.g. the ``P``
+    column of ``vehsim tyre eval``), so that the file at its own pressure reproduces the data;
+    the pressure terms (PPX*, PPY*) keep the start's values and NOMPRES its meaning."""
     out = {}
     for lo_key, hi_key, col in (("FZMIN", "FZMAX", "Fz"), ("KPUMIN", "KPUMAX", "kappa"),
-                                ("ALPMIN", "ALPMAX", "alpha"), ("CAMMIN", "CAMMAX", "gamma")):
-        lo, hi = float(np.min(data[col])), float(np.max(data[col]))
+                                ("ALPMIN", "ALPMAX", "alpha"), ("CAMMIN", "CAMMAX", "gamma"),
+                                ("PRESMIN", "PRESMAX", "P")):
+        values = data[col][np.isfinite(data[col])]
+        if len(values) == 0:
+            continue
+        lo, hi = float(np.min(values)), float(np.max(values))
         if lo < p[INDEX[lo_key]]:
-            out[lo_key] = lo * 0.9 if col == "Fz" else lo - 0.1 * abs(lo)
+            out[lo_key] = lo * 0.9 if col in ("Fz", "P") else lo - 0.1 * abs(lo)
         if hi > p[INDEX[hi_key]]:
             out[hi_key] = hi * 1.1 if hi > 0 else hi * 0.9
+    pressure = data["P"][np.isfinite(data["P"]) & (data["P"] > 0.0)]
+    if len(pressure) == len(data) and np.ptp(pressure) < 1.0:
+        out["INFLPRES"] = float(pressure[0])
     return out
 
 
@@ -300,7 +312,7 @@ def fit_parameters(p_start: np.ndarray, data: ForceData, opts: FitOptions) -> Fi
     """Fit ``opts.groups`` in the order of :data:`GROUPS` (pure before combined, each with the
     groups before it fixed). Returns the fitted vector and the figures per group."""
     p = p_start.copy()
-    values = covering_ranges(p, data)
+    values = data_conditions(p, data)
     for key, v in values.items():
         p[INDEX[key]] = v
     fittyp = int(p[INDEX["FITTYP"]])
@@ -341,6 +353,8 @@ def fit_tyre(data_path, out, start=None, options: FitOptions = FitOptions(), rep
     for name in options.groups:
         if name not in GROUP_NAMES:
             raise ConfigError("vehsim tyre fit", "--groups", name, f"one of {', '.join(GROUP_NAMES)}")
+    if options.use_mode not in VALID_USE_MODES:
+        raise ConfigError("vehsim tyre fit", "--mode", options.use_mode, f"one of {VALID_USE_MODES} (MFeval useMode)")
     start_path = resolve_tyre(start or DEFAULT_START, "vehsim tyre fit", "--start")
     tyre = MagicFormulaTyre.from_tir(start_path)
     data = load_force_data(data_path, side=tyre.side)

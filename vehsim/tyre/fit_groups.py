@@ -22,7 +22,10 @@ camber: they are not identifiable from it (the report says so).
 
 Bounds (eq 18) are physical ranges of each coefficient, wide enough for road tyres from dry
 asphalt to snow (peak friction 0.05-3.5, slip stiffness 1-100 Fz, cornering stiffness
-1-100 FNOMIN, shape factors where the curve has a peak, shifts of a few percent of slip):
+1-200 FNOMIN peaking at 0.2-30 FNOMIN, shape factors where the curve has a peak, shifts of a
+few percent of slip). The load terms are relative to the start file's FNOMIN, which the fit
+keeps: data measured around another nominal load need the wide PKY1 / PKY2 ranges (MFeval's
+MF 5.2 file, FNOMIN 9417 N, has PKY2 = 17.8 in terms of the default start's 4000 N).
 the GA searches all of it, so the start file need not be close. Every bundled and MFeval
 reference file lies inside them (tests/test_validate_tyre_fit.py). Keys in :data:`SIGNED` take the
 start value's sign: PKY1 (< 0 in ISO files, it sets the sign of Fy) and keys whose sign the
@@ -46,7 +49,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "PCY1": (0.8, 2.5), "PDY1": (0.05, 3.5), "PDY2": (-1.0, 1.0), "PDY3": (-20.0, 20.0),
     "PEY1": (-10.0, 1.0), "PEY2": (-5.0, 5.0), "PEY3": (-1.0, 1.0), "PEY4": (-50.0, 50.0),
     "PEY5": (-500.0, 500.0),
-    "PKY1": (1.0, 100.0), "PKY2": (0.2, 10.0), "PKY3": (-5.0, 5.0), "PKY4": (1.0, 3.0),
+    "PKY1": (1.0, 200.0), "PKY2": (0.2, 30.0), "PKY3": (-5.0, 5.0), "PKY4": (1.0, 3.0),
     "PKY5": (-500.0, 500.0), "PKY6": (-10.0, 10.0), "PKY7": (-10.0, 10.0),
     "PHY1": (-0.03, 0.03), "PHY2": (-0.03, 0.03), "PHY3": (-1.0, 1.0),
     "PVY1": (-0.3, 0.3), "PVY2": (-0.3, 0.3), "PVY3": (-5.0, 5.0), "PVY4": (-5.0, 5.0),

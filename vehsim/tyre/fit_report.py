@@ -79,9 +79,9 @@ def _markdown(summary: dict) -> str:
              f"dropped), start `{summary['start']}`, result `{summary['tir']}`; seed "
              f"{summary['options']['seed']}, {summary['options']['generations']} generations x "
              f"{summary['options']['population']}; {summary['seconds']:.1f} s."), ""]
-    if summary["ranges_widened"]:
-        lines += ["Validity ranges widened to cover the data: " + ", ".join(
-            f"{k} = {v:.6g}" for k, v in summary["ranges_widened"].items()), ""]
+    if summary["set_from_data"]:
+        lines += ["Set from the data (validity ranges widened to cover it; INFLPRES: its pressure): " + ", ".join(
+            f"{k} = {v:.6g}" for k, v in summary["set_from_data"].items()), ""]
     lines += ["| group | rows | peak [N] | RMS start | RMS GA | RMS fitted | time [s] |", "|---|---|---|---|---|---|---|"]
     for g in summary["groups"]:
         lines.append(f"| {g['name']} ({g['title']}) | {g['rows']} | {g['peak_N']:.0f} | "
@@ -147,7 +147,7 @@ def write_report(result: FitResult, data: ForceData, start_path, tir_path, out_d
     summary = {
         "data": str(data.source), "rows": len(data), "dropped": data.dropped, "start": str(start_path),
         "tir": str(tir_path), "seconds": seconds, "options": dataclasses.asdict(result.options),
-        "ranges_widened": {k: v for k, v in result.values.items() if k not in fitted_keys},
+        "set_from_data": {k: v for k, v in result.values.items() if k not in fitted_keys},
         "groups": [_group_json(g) for g in result.groups],
     }
     paths = {"json": out_dir / "fit.json", "markdown": out_dir / "report.md"}
