@@ -133,7 +133,7 @@ def test_fits_an_mf52_tyre_in_the_mf61_form(path):
 
 
 def test_fitted_file_runs_in_the_plant_and_the_ecu(tmp_path):
-    """The CLI's fitted .tir reads in the plant, drives a short run as the scenario's tyre and
+    """A fitted .tir reads in the plant, drives a short run as the scenario's tyre and
     calibrates the ECU (``[ecu] tyre``); that run's timeseries.parquet (four wheels stacked,
     the right ones mirrored to the file's side, roll camber) fits back: pure lateral group from
     another start (the MF 5.2 book tyre), in-sample RMS below 1 % of peak (population 12, 8
@@ -141,15 +141,13 @@ def test_fitted_file_runs_in_the_plant_and_the_ecu(tmp_path):
     import json
 
     import vehsim
-    from vehsim.cli import main
     from vehsim.tyre.fit_data import write_columns_csv
 
     truth = _truth_tir(tmp_path)
     data = _measure(truth)
     csv_path = write_columns_csv({k: v for k, v in data.columns.items() if k != "P"}, tmp_path / "d.csv")
     out = tmp_path / "fit.tir"
-    assert main(["tyre", "fit", str(csv_path), "--out", str(out), "--generations", "4", "--population", "8",
-                 "--quiet"]) == 0
+    fit_tyre(csv_path, out, options=FitOptions(generations=4, population=8), plots=False)
     tyre = MagicFormulaTyre.from_tir(out)
     assert tyre.fittyp == 61 and tyre.param("PKX1") != MagicFormulaTyre.from_tir(START).param("PKX1")
     sc = vehsim.load_scenario(SCENARIOS / "step_steer.toml", duration=1.0,

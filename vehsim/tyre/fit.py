@@ -338,11 +338,12 @@ def fit_parameters(p_start: np.ndarray, data: ForceData, opts: FitOptions) -> Fi
 DEFAULT_START = "ev_225_55R17"  # a generic MF 6.1 passenger-car tyre (bundled)
 
 
-def fit_tyre(data_path, out, start=None, options: FitOptions = FitOptions(), report_dir=None):
+def fit_tyre(data_path, out, start=None, options: FitOptions = FitOptions(), report_dir=None,
+             plots: bool = True):
     """``vehsim tyre fit``: fit ``data_path`` (CSV or timeseries.parquet) starting from
     ``start`` (a .tir path or bundled name; default :data:`DEFAULT_START`), write the fitted
     ``.tir`` to ``out`` and the report to ``report_dir`` (default ``<out stem>_report`` next to
-    ``out``). Returns (FitResult, {name: path written})."""
+    ``out``; ``plots=False``: without the PNGs). Returns (FitResult, {name: path written})."""
     from vehsim.paths import resolve_tyre
 
     from .fit_data import load_force_data
@@ -368,5 +369,5 @@ def fit_tyre(data_path, out, start=None, options: FitOptions = FitOptions(), rep
     write_tir(start_path, result.values, out, header=header)
     MagicFormulaTyre.from_tir(out)           # reads back, passes mf_limits
     report_dir = Path(report_dir) if report_dir else out.with_name(out.stem + "_report")
-    paths = write_report(result, data, start_path, out, report_dir, seconds)
+    paths = write_report(result, data, start_path, out, report_dir, seconds, plots)
     return result, {"tir": out, **paths}

@@ -139,8 +139,10 @@ def plot_group(g: GroupFit, data: ForceData, p_fit: np.ndarray, opts: FitOptions
     return path
 
 
-def write_report(result: FitResult, data: ForceData, start_path, tir_path, out_dir, seconds: float) -> dict:
-    """Write fit.json, report.md and fit_<group>.png into ``out_dir``; returns their paths."""
+def write_report(result: FitResult, data: ForceData, start_path, tir_path, out_dir, seconds: float,
+                 plots: bool = True) -> dict:
+    """Write fit.json, report.md and (``plots``) fit_<group>.png into ``out_dir``; returns their
+    paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     fitted_keys = {k for g in result.groups for k in g.keys}
@@ -153,7 +155,7 @@ def write_report(result: FitResult, data: ForceData, start_path, tir_path, out_d
     paths = {"json": out_dir / "fit.json", "markdown": out_dir / "report.md"}
     paths["json"].write_text(json.dumps(summary, indent=2) + "\n")
     paths["markdown"].write_text(_markdown(summary))
-    for g in result.groups:
+    for g in result.groups if plots else ():
         paths[f"png_{g.group.name}"] = plot_group(g, data, result.p_fit, result.options,
                                                   out_dir / f"fit_{g.group.name}.png")
     return paths
