@@ -13,6 +13,10 @@ on the chain's speed and slip estimates (Kalman speed without GNSS, wheel slip),
   straight driving; tests/test_friction_filters.py shows the same on exact data) and for the
   front wheels of every estimator (0.30-0.39: they use about 60 % of the low road's friction,
   where a slip error of the chain's size moves the force as much as the friction does).
+* the same run's recorded sensors replayed through each estimator offline with the plant's
+  true speed and slip as its inputs (an oracle the ECU never has; it separates the filter
+  from the chain's slip error): every wheel of every estimator within 0.1 over the last
+  30 % (measured 0.010-0.045).
 * ``mu_step_high_low`` (straight at constant speed, no excitation): every estimate holds its
   initial value (within 0.01) and is recorded as held at least 95 % of the time.
 * Everywhere: the estimates stay in [mu_min, mu_max] and above the friction the wheel is seen
@@ -26,6 +30,10 @@ import pytest
 
 import vehsim
 from conftest import SCENARIOS
+from controllers.estimators.friction.imm import ImmAukfFriction
+from controllers.estimators.friction.ukf import AukfFriction, UkfFriction
+from vehsim.calibration import MagicFormulaTyre, calibration_of, load_vehicle, resolve_tyre
+from vehsim.ecu_api import Inputs, PluginContext, SensorFrame
 
 ESTIMATORS = ("ukf", "aukf", "imm")
 WHEELS = ("fl", "fr", "rl", "rr")
@@ -52,6 +60,40 @@ def test_rear_wheels_find_the_low_road(runs, pid):
     for w in ("rl", "rr"):
         err = np.mean(np.abs(_tail(res, f"est.{pid}.mu_{w}") - _tail(res, f"mu_road_{w}")))
         assert err < 0.1, (pid, w, err)
+
+
+def _replay(res, estimator, period=0.01):
+    """The run's recorded sensors through ``estimator`` with the true vx and slip as inputs;
+    returns its mu (n, 4) at each update and the truth."""
+    veh = load_vehicle("seed000_ev")
+    estimator.reset(PluginContext(calibration_of(veh, MagicFormulaTyre.from_tir(resolve_tyre(veh.wheel.tyre, veh.source))),
+                                  period, 1, id="oracle"))
+    col = {q: np.column_stack([res[f"{q}_{w}"] for w in WHEELS])
+           for q in ("sensor.wheel_speed", "sensor.wheel_accel", "sensor.steer", "sensor.motor_torque",
+                     "sensor.brake_pressure", "kappa", "mu_road")}
+    t = res["t"]
+    step = int(round(period / (t[1] - t[0])))
+    bus = np.zeros(5)
+    inputs = Inputs(bus, {"vx": 0, "kappa": slice(1, 5)})
+    mu, truth = [], []
+    for i in range(step, len(t), step):
+        frame = SensorFrame(t=t[i], accel=np.array([res["sensor.ax"][i], res["sensor.ay"][i], res["sensor.az"][i]]),
+                            gyro=np.array([res["sensor.roll_rate"][i], res["sensor.pitch_rate"][i], res["sensor.yaw_rate"][i]]),
+                            wheel_speed=col["sensor.wheel_speed"][i], wheel_accel=col["sensor.wheel_accel"][i],
+                            steer=col["sensor.steer"][i], steering_wheel_angle=res["sensor.steering_wheel_angle"][i],
+                            motor_torque=col["sensor.motor_torque"][i], brake_pressure=col["sensor.brake_pressure"][i])
+        bus[0], bus[1:5] = res["vx"][i], col["kappa"][i]
+        mu.append(estimator.update(t[i], frame, inputs, None)["mu"])
+        truth.append(col["mu_road"][i])
+    return np.array(mu), np.array(truth)
+
+
+@pytest.mark.parametrize("cls", [UkfFriction, AukfFriction, ImmAukfFriction])
+def test_with_the_true_slip_every_wheel_finds_the_low_road(runs, cls):
+    mu, truth = _replay(runs["friction_estimation_mu_step"], cls())
+    tail = int(0.7 * len(mu))
+    err = np.mean(np.abs(mu[tail:] - truth[tail:]), axis=0)
+    assert np.all(err < 0.1), err
 
 
 def test_no_estimate_falls_below_the_friction_its_wheel_uses(runs):
