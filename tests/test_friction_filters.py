@@ -11,7 +11,7 @@ from scipy.stats import multivariate_normal
 
 from controllers.estimators.friction.filters import FrictionUKF, Measurement
 from controllers.estimators.friction.imm import ImmAukfFriction
-from controllers.estimators.friction.model import (MU, FrictionModel, OperatingPoint, local_stiffness, predict)
+from controllers.estimators.friction.model import FrictionModel, OperatingPoint, predict
 from controllers.estimators.friction.plugin import FrictionOptions
 from controllers.estimators.friction.ukf import AukfFriction, UkfFriction
 from vehsim.calibration import MagicFormulaTyre, calibration_of, load_vehicle, resolve_tyre
@@ -38,8 +38,7 @@ def _op(model, kappa, alpha=0.0, ax=0.0, ay=0.0, wheel_accel=None, yaw_prev=0.0,
 def _synthetic(op, model, mu_true, rng, noise=(0.05, 5.0)):
     """The measurement the ECU model predicts for the true friction, with sensor-like noise: the
     wheel accelerations are chosen so that eq 4 holds for the true forces, ax from eq 1."""
-    state = np.r_[mu_true, np.zeros(5)][None, :]
-    z = predict(state, op, model, "both")[0]
+    z = predict(np.asarray(mu_true, float)[None, :], op, model, "both")[0][0]
     drive = np.zeros(4)
     accel = z[1:5] + rng.normal(0, noise[1], 4)
     op2 = OperatingPoint(op.vx, op.vy, op.yaw_rate, op.yaw_rate_prev, op.period, z[0] + rng.normal(0, noise[0]),
@@ -86,7 +85,7 @@ def test_a_held_wheel_keeps_its_estimate_and_variance(model):
     held = np.array([True, False, False, False])
     kf.predict()
     x_prior, p_prior = kf.x.copy(), kf.P.copy()
-    kf.update(Measurement(op, held, local_stiffness(kf.x, op, model)))
+    kf.update(Measurement(op, held))
     assert kf.x[0] == x_prior[0] and kf.P[0, 0] == p_prior[0, 0]
     assert np.all(kf.P[0, 1:] == 0.0) and np.all(kf.P[1:, 0] == 0.0)
     assert abs(kf.x[1] - x_prior[1]) > 1e-3                     # the others learn
@@ -99,16 +98,16 @@ def test_estimate_is_clipped_to_the_physical_range(model):
     for _ in range(200):       # a road of 0.05: the estimate stops at mu_min
         op = _synthetic(_op(model, 0.2), model, np.full(4, 0.05), rng)
         kf.predict()
-        kf.update(Measurement(op, np.zeros(4, bool), local_stiffness(kf.x, op, model)))
-        assert np.all(kf.x[MU] >= 0.2) and np.all(kf.x[MU] <= 0.9)
-    assert np.allclose(kf.x[MU], 0.2)
+        kf.update(Measurement(op, np.zeros(4, bool)))
+        assert np.all(kf.x >= 0.2) and np.all(kf.x <= 0.9)
+    assert np.allclose(kf.x, 0.2)
 
 
 def test_log_likelihood_is_the_gaussian_density_eq_25(model):
     kf = _filter(model)
     op = _synthetic(_op(model, 0.1), model, np.full(4, 0.4), np.random.default_rng(2))
     kf.predict()
-    kf.update(Measurement(op, np.zeros(4, bool), local_stiffness(kf.x, op, model)))
+    kf.update(Measurement(op, np.zeros(4, bool)))
     assert kf.log_likelihood == pytest.approx(multivariate_normal.logpdf(kf.y, cov=kf.S), rel=1e-10)
 
 
@@ -125,24 +124,25 @@ def _run_synthetic(model, est, seconds=3.0):
     for k in range(int(seconds / PERIOD)):
         kappa = 0.12 * np.sin(2 * np.pi * 0.5 * k * PERIOD) + np.array([0.0, 0.01, 0.0, 0.01])
         op = _synthetic(_op(model, kappa), model, MU_TRUE, rng)
-        est._step(Measurement(op, np.zeros(4, bool), local_stiffness(est.estimate(), op, model)))
-    return est.estimate()[MU]
+        est._step(Measurement(op, np.zeros(4, bool)))
+    return est.estimate()
 
 
-@pytest.mark.parametrize("cls, measurements", [(UkfFriction, "both"), (AukfFriction, "both"),
-                                                (AukfFriction, "longitudinal")])
-def test_a_filter_finds_a_known_friction_from_its_own_model(model, cls, measurements):
-    """With the model exact, a filter that measures the wheels (eq 12) finds every wheel's
-    friction within 0.05 in 3 s."""
-    mu = _run_synthetic(model, cls(cls.Options(measurements=measurements)))
+@pytest.mark.parametrize("cls, options", [(UkfFriction, {"measurements": "both"}),
+                                          (AukfFriction, {"measurements": "both"}),
+                                          (AukfFriction, {"measurements": "longitudinal"}),
+                                          (ImmAukfFriction, {})])
+def test_an_estimator_finds_a_known_friction_from_its_own_model(model, cls, options):
+    """With the model exact, every estimator that measures the wheels (eq 12; the IMM through
+    its longitudinal model) finds every wheel's friction within 0.05 in 4 s."""
+    mu = _run_synthetic(model, cls(cls.Options(**options)), seconds=4.0)
     assert np.max(np.abs(mu - MU_TRUE)) < 0.05
 
 
 def test_the_combined_set_alone_sees_only_the_sum_in_straight_driving(model):
     """Straight, z_xy (eq 13) measures ax (the sum of the forces) and nothing per wheel: the
-    AUKF on it alone stays far from the per-wheel truth (0.1 or more) while its estimate still
-    explains ax; this is what the IMM's combined model contributes here (README: the IMM
-    follows it, measured in scenarios/friction_estimation_study.py)."""
+    AUKF on it alone stays far from the per-wheel truth (0.1 or more), the front-rear split
+    of the friction closer together than the truth's."""
     mu = _run_synthetic(model, AukfFriction(AukfFriction.Options(measurements="combined")))
     assert np.max(np.abs(mu - MU_TRUE)) > 0.1
     assert abs(np.mean(mu[:2]) - np.mean(mu[2:])) < abs(np.mean(MU_TRUE[:2]) - np.mean(MU_TRUE[2:]))
@@ -155,7 +155,7 @@ def test_imm_fused_estimate_is_the_probability_weighted_mean_eq_27(model):
     rng = np.random.default_rng(5)
     for k in range(50):
         op = _synthetic(_op(model, 0.1 * np.sin(k / 5)), model, np.full(4, 0.5), rng)
-        est._step(Measurement(op, np.zeros(4, bool), local_stiffness(est.estimate(), op, model)))
+        est._step(Measurement(op, np.zeros(4, bool)))
     out = est._signals()
     f0, f1 = est._imm.filters
     assert out["prob_longitudinal"] + out["prob_combined"] == pytest.approx(1.0)

@@ -23,13 +23,18 @@ _REQUIRED = ("Fz", "kappa", "alpha", "gamma", "phit", "Vx")
 _OPTIONAL = ("P", "omega")
 
 
-def _column_name(header: str) -> str:
-    """'Fz[N]' or 'Fz [N]' or ' fz ' -> canonical input name, case-insensitive."""
+def canonical_column(header: str, names) -> str:
+    """'Fz[N]' or 'Fz [N]' or ' fz ' -> the matching one of ``names``, case-insensitive (the
+    header without its unit if none matches)."""
     base = header.split("[")[0].strip()
-    for name in _REQUIRED + _OPTIONAL:
+    for name in names:
         if base.lower() == name.lower():
             return name
     return base
+
+
+def _column_name(header: str) -> str:
+    return canonical_column(header, _REQUIRED + _OPTIONAL)
 
 
 def eval_csv(tir_path, inputs_csv, out_csv, use_mode: int = 111) -> Path:

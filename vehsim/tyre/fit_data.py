@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from vehsim.errors import ConfigError
+from vehsim.tyre.curves import canonical_column
 
 REQUIRED = ("Fz", "kappa", "alpha", "gamma", "Vx", "Fx", "Fy")
 OPTIONAL = ("P",)
@@ -49,11 +50,7 @@ class ForceData:
 
 
 def _canonical(header: str) -> str:
-    base = header.split("[")[0].strip()
-    for name in REQUIRED + OPTIONAL:
-        if base.lower() == name.lower():
-            return name
-    return base
+    return canonical_column(header, REQUIRED + OPTIONAL)
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
 
-from controllers.estimators.friction.model import (MU, N_STATE, FrictionModel, NoiseModel, OperatingPoint,
-                                                   measured, noise_sigma, predict)
+from controllers.estimators.friction.model import (N_STATE, FrictionModel, NoiseModel, OperatingPoint, measured,
+                                                   noise_sigma, predict)
 
 SIZE = {"longitudinal": 5, "combined": 5, "both": 9}   # channels of each measurement set
 
@@ -43,22 +43,19 @@ MU_FLOOR = 0.02   # sigma points below this friction are evaluated at it (a road
 
 @dataclass(frozen=True, eq=False)
 class Measurement:
-    """What every filter is updated with at one tick: the operating point, the wheels held,
-    the tyres' local stiffnesses (dFx/dkappa, dFy/dalpha) at the estimate, which scale the
-    channels' noise (:func:`.model.noise_sigma`), and the lowest friction each wheel can have
-    (``mu_floor`` (4,): what it is seen to use)."""
+    """What every filter is updated with at one tick: the operating point, the wheels held
+    and the lowest friction each wheel can have (``mu_floor`` (4,): what it is seen to use)."""
 
     op: OperatingPoint
     held: np.ndarray
-    stiffness: tuple[np.ndarray, np.ndarray]
     mu_floor: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class FilterSettings:
-    """One filter's settings: measurement set, the noise model of its channels; for mu the random-walk std ``walk`` [1/sqrt(s)], initial std ``sigma0`` [-] and
-    range [mu_min, mu_max]; for the slip offsets per wheel the same (``slip_walk``,
-    ``slip_sigma0``, +-``slip_max``), for the common one ``common_walk``, ``common_sigma0``; for Sage-Husa (``adaptive``) the forgetting factor ``b`` and the
+    """One filter's settings: measurement set, the noise model of its channels, the
+    random-walk std ``walk`` [1/sqrt(s)] of mu, its initial std ``sigma0`` [-] and range
+    [mu_min, mu_max]; for Sage-Husa (``adaptive``) the forgetting factor ``b`` and the
     eigenvalue bounds of R in units of the nominal noise variance."""
 
     measurements: str
@@ -67,11 +64,6 @@ class FilterSettings:
     sigma0: float
     mu_min: float
     mu_max: float
-    slip_walk: float
-    slip_sigma0: float
-    slip_max: float
-    common_walk: float
-    common_sigma0: float
     adaptive: bool = False
     forgetting: float = 0.98
     r_floor: float = 0.01
@@ -92,12 +84,12 @@ class SigmaPoints(MerweScaledSigmaPoints):
 
 def _random_walk(x: np.ndarray, dt: float) -> np.ndarray:
     return x                                                   # eq 11: x(k+1) = I x(k) + xi(k)
+    # (FrictionUKF.predict takes the exact shortcut; filterpy's constructor wants an fx)
 
 
 class FrictionUKF(UnscentedKalmanFilter):
-    """filterpy's UKF on x = [mu (4), slip offsets b (4)] (eqs 10-11, :mod:`.model`) with the
-    ECU model's measurement set (eq 12, 13 or both); Sage-Husa adaptive when
-    ``settings.adaptive``."""
+    """filterpy's UKF on mu = [mu_fl, mu_fr, mu_rl, mu_rr] (eqs 10-11) with the ECU model's
+    measurement set (eq 12, 13 or both); Sage-Husa adaptive when ``settings.adaptive``."""
 
     def __init__(self, model: FrictionModel, settings: FilterSettings, period: float, mu0: float):
         s = settings
@@ -106,13 +98,9 @@ class FrictionUKF(UnscentedKalmanFilter):
         points = SigmaPoints(N_STATE, alpha=1.0, beta=2.0, kappa=3.0 - N_STATE)
         super().__init__(dim_x=N_STATE, dim_z=SIZE[s.measurements], dt=period, hx=None, fx=_random_walk, points=points)
         self.model, self.settings = model, s
-        self.x = np.zeros(N_STATE)
-        self.x[MU] = mu0
-        self.P0 = np.diag(np.r_[np.full(4, s.sigma0 ** 2), np.full(4, s.slip_sigma0 ** 2), s.common_sigma0 ** 2])
-        self.P = self.P0.copy()
-        self.Q = np.diag(np.r_[np.full(4, s.walk ** 2), np.full(4, s.slip_walk ** 2), s.common_walk ** 2]) * period
-        self._lo = np.r_[np.full(4, s.mu_min), np.full(5, -s.slip_max)]
-        self._hi = np.r_[np.full(4, s.mu_max), np.full(5, s.slip_max)]
+        self.x = np.full(N_STATE, mu0)
+        self.P = np.eye(N_STATE) * s.sigma0 ** 2
+        self.Q = np.eye(N_STATE) * s.walk ** 2 * period
         self.R = np.eye(self._dim_z)       # the channels are scaled by their noise std at each update
         self.updates = 0                   # k of eq 15
 
@@ -120,41 +108,40 @@ class FrictionUKF(UnscentedKalmanFilter):
         """P_xz = sum_i Wc_i (X_i - x)(Z_i - z)^T, vectorised (filterpy loops over sigma points)."""
         return np.einsum("i,ij,ik->jk", self.Wc, sigmas_f - x, sigmas_h - z)
 
-    def compute_process_sigmas(self, dt, fx=None, **fx_args):
-        """The random walk moves no sigma point (eq 11): sigmas_f are the points themselves."""
-        self.sigmas_f = self.points_fn.sigma_points(self.x, self.P)
-
     def predict(self, dt=None, UT=None, fx=None, **fx_args):
-        super().predict(dt, UT, fx, **fx_args)
-        # a long hold grows no variance beyond the initial one
-        d = np.sqrt(np.minimum(1.0, np.diag(self.P0) / np.maximum(np.diag(self.P), 1e-300)))
+        """The random walk (eq 11): the unscented transform of the identity returns x and P
+        exactly, so the prior is x, P + Q, capped (a long hold grows no variance beyond the
+        initial one: D P D with D <= 1 stays PSD), and its sigma points."""
+        cap = self.settings.sigma0 ** 2
+        self.P = self.P + self.Q
+        d = np.sqrt(np.minimum(1.0, cap / np.maximum(np.diag(self.P), 1e-300)))
         if np.any(d < 1.0):
-            self.P = self.P * np.outer(d, d)    # D P D stays PSD
-            self.sigmas_f = self.points_fn.sigma_points(self.x, self.P)
+            self.P = self.P * np.outer(d, d)
+        self.sigmas_f = self.points_fn.sigma_points(self.x, self.P)
+        self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
 
     def update(self, meas: Measurement, R=None, UT=None, hx=None, **hx_args):
         """One update with the tick's measurement (the IMM calls it with the same argument for
         each of its filters); the wheels in ``meas.held`` keep their prior."""
         s, op = self.settings, meas.op
         prior_x, prior_p = self.x.copy(), self.P.copy()
-        sigmas = self.sigmas_f.copy()
-        sigmas[:, MU] = np.maximum(sigmas[:, MU], MU_FLOOR)
-        sigma = noise_sigma(s.measurements, s.noise, op, self.model, meas.stiffness)
-        sigmas_h = predict(sigmas, op, self.model, s.measurements) / sigma
+        h, stiffness = predict(np.maximum(self.sigmas_f, MU_FLOOR), op, self.model, s.measurements)
+        sigma = noise_sigma(s.measurements, s.noise, op, self.model, stiffness)
+        sigmas_h = h / sigma
         z = measured(op, s.measurements) / sigma
         if s.adaptive:
             self._adapt_noise(z, sigmas_h)
         rows = iter(sigmas_h)
         super().update(z, R=self.R, hx=lambda _: next(rows))
-        held = np.flatnonzero(meas.held)           # indices of the held wheels' mu (slice MU)
+        held = np.flatnonzero(meas.held)
         if held.size:
             self.x[held] = prior_x[held]
             keep = np.diag(prior_p)[held]
             self.P[held, :] = 0.0
             self.P[:, held] = 0.0
             self.P[held, held] = keep
-        lo = self._lo if meas.mu_floor is None else np.r_[np.maximum(self._lo[MU], meas.mu_floor), self._lo[4:]]
-        np.clip(self.x, lo, self._hi, out=self.x)
+        lo = s.mu_min if meas.mu_floor is None else np.maximum(s.mu_min, meas.mu_floor)
+        np.clip(self.x, lo, s.mu_max, out=self.x)
         self.x_post, self.P_post = self.x.copy(), self.P.copy()
         self.updates += 1
 

@@ -1,22 +1,20 @@
 """The friction estimators' measurement models (seed 000 eqs 12, 13) on the ECU's planar model.
 
 The state is the four wheel-road friction coefficients mu = [mu_fl, mu_fr, mu_rl, mu_rr]
-(eq 10), a random walk (eq 11), joined by nuisance parameters: the offsets of the chain's
-slip estimate, one per wheel b (4,) (radius errors, load transfer) and one common to all
-wheels c (the speed estimate's error); slices :data:`MU`, :data:`SLIP`, index
-:data:`COMMON`, the slip model kappa_i + b_i + c. The plug-ins keep them off by default (their
-options; :mod:`.plugin` says why) and carry the slip's uncertainty in the channels' noise
-instead. Why slip matters: the tyre turns a slip error into force through its slip
-stiffness, whatever mu; a 0.3 % error of the speed estimate (0.05 m/s at 60 km/h) or of a
-wheel's effective radius under load transfer is a slip error of 0.003, about 250 N on this
-car's front tyres, more than a friction change moves the force until the tyre nears its
-limit. In the linear range b is observable (the wheel's force measures its slip), near the
-limit mu is; in between they trade against each other. Given an
-:class:`OperatingPoint` (what the sensors and the estimator chain say about this instant),
-the predicted measurements of ``n`` states (n, 9) are pure functions of (state, operating
-point, model)::
+(eq 10), a random walk (eq 11). The slip comes from the chain, and it matters: the tyre turns
+a slip error into force through its slip stiffness, whatever mu; a 0.3 % error of the speed
+estimate (0.05 m/s at 60 km/h) is a slip error of 0.003, about 250 N on this car's front
+tyres, more than a friction change moves the force until the tyre nears its limit. The
+slip's uncertainty is therefore carried in the channels' noise (:func:`noise_sigma`).
+(Offsets of the slip estimate as extra states, one per wheel and one common, were tried and
+not kept: in the tyre's mid range they trade against the friction, a moderately used tyre
+being explained as well by a lower friction and a larger slip; over three development runs
+the summed RMS error was 0.86 (UKF) and 0.77 (IMM) with them, 0.64 and 0.68 without.)
+Given an :class:`OperatingPoint` (what the sensors and the estimator chain say about this
+instant), the predicted measurements of ``n`` friction vectors (n, 4) are pure functions of
+(mu, operating point, model)::
 
-    tyre forces   Fx_i, Fy_i = MF(Fz_i, kappa_i + b_i + c, alpha_i; mu_i)  eqs 6-8, ECU .tir
+    tyre forces   Fx_i, Fy_i = MF(Fz_i, kappa_i, alpha_i; mu_i)              eqs 6-8, ECU .tir
     loads         Fz_i from ax, ay                                          eq 5
     z_x  = [ax, omega_dot_fl, ..., omega_dot_rr]                            eq 12
            ax          = (sum Fx_body - drag) / m                           eq 1
@@ -41,6 +39,7 @@ whatever the channels' units (a Kalman filter's estimate does not change under s
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -51,13 +50,8 @@ from controllers.common.planar import PlanarParams, longitudinal_acceleration, w
 from vehsim.ecu_api import GRAVITY, Calibration, SensorFrame
 
 MEASUREMENT_SETS = ("longitudinal", "combined", "both")
-MU, SLIP, COMMON = slice(0, 4), slice(4, 8), 8   # state: friction, slip offset per wheel, common slip offset
-N_STATE = 9
-
-
-def slip_offsets(states: np.ndarray) -> np.ndarray:
-    """Each wheel's slip offset (..., 4): its own plus the common one."""
-    return states[..., SLIP] + states[..., COMMON, None]
+N_STATE = 4          # mu_fl, mu_fr, mu_rl, mu_rr
+STIFFNESS_STEP = (1e-3, 1e-3)   # central-difference steps of kappa [-] and alpha [rad]
 
 
 @dataclass(frozen=True, eq=False)
@@ -136,18 +130,20 @@ def operating_point(frame: SensorFrame, model: FrictionModel, vx: float, vy: flo
                           frame.motor_torque, against_spin, frame.wheel_accel, model.tyre.at_load(fz))
 
 
-def tyre_forces(mu: np.ndarray, offset: np.ndarray, op: OperatingPoint,
-                model: FrictionModel) -> tuple[np.ndarray, np.ndarray]:
-    """(Fx, Fy) [N] (n, 4) in wheel axes for friction ``mu`` (n, 4) and slip offsets (n, 4)."""
-    return op.tyre.forces(op.kappa + offset, op.alpha, mu, model.side)
-
-
-def predict(states: np.ndarray, op: OperatingPoint, model: FrictionModel, measurements: str) -> np.ndarray:
+def predict(mu: np.ndarray, op: OperatingPoint, model: FrictionModel,
+            measurements: str) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
     """Predicted measurements (n, k) of ``measurements`` (one of :data:`MEASUREMENT_SETS`;
-    "both" is z_x followed by z_xy's last four) for ``states`` (n, 9), not yet scaled."""
+    "both" is z_x followed by z_xy's last four) for friction vectors ``mu`` (n, 4), not yet
+    scaled, and the tyres' local stiffnesses (dFx/dkappa [N], dFy/dalpha [N/rad]) (4,) each at
+    ``mu[0]`` (a filter's mean), by central differences evaluated in the same call."""
     p = model.planar
-    mu = states[:, MU]
-    fx, fy = tyre_forces(mu, slip_offsets(states), op, model)
+    n = len(mu)
+    dk, da = STIFFNESS_STEP
+    dkappa, dalpha = _steps(n)
+    fx, fy = op.tyre.forces(op.kappa + dkappa, op.alpha + dalpha, np.vstack([mu, mu[:1], mu[:1], mu[:1], mu[:1]]),
+                            model.side)
+    stiffness = ((fx[n] - fx[n + 1]) / (2 * dk), (fy[n + 2] - fy[n + 3]) / (2 * da))
+    fx, fy = fx[:n], fy[:n]
     c, s = np.cos(op.steer), np.sin(op.steer)
     fxb, fyb = c * fx - s * fy, s * fx + c * fy                          # eqs 1-3, per wheel
     ax = (fxb.sum(axis=1) - model.drag * op.vx * abs(op.vx)) / p.m     # eq 1
@@ -160,7 +156,18 @@ def predict(states: np.ndarray, op: OperatingPoint, model: FrictionModel, measur
         mz = (xy[:, 0] * fyb - xy[:, 1] * fxb).sum(axis=1)               # eq 3
         cols += [fyb.sum(axis=1) / p.m, op.yaw_rate_prev + op.period * mz / p.iz,
                  mu[:, 0] - mu[:, 1], mu[:, 2] - mu[:, 3]]
-    return np.column_stack(cols)
+    return np.column_stack(cols), stiffness
+
+
+@functools.cache
+def _steps(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The kappa and alpha increments (n + 4, 1) of :func:`predict`'s rows: none for the n
+    states, then +-dk and +-da at the first."""
+    dk, da = STIFFNESS_STEP
+    kappa, alpha = np.zeros((n + 4, 1)), np.zeros((n + 4, 1))
+    kappa[n:n + 2, 0], alpha[n + 2:, 0] = (dk, -dk), (da, -da)
+    kappa.flags.writeable = alpha.flags.writeable = False
+    return kappa, alpha
 
 
 def measured(op: OperatingPoint, measurements: str) -> np.ndarray:
@@ -196,7 +203,7 @@ def noise_sigma(measurements: str, noise: NoiseModel, op: OperatingPoint, model:
     """Noise std of each channel of ``measurements`` at this operating point (the scale of
     :func:`predict`): the sensor's and what the uncertain inputs make of it, through the
     tyre's local slip stiffness dFx/dkappa and cornering stiffness dFy/dalpha (``stiffness``,
-    (4,) each, :func:`local_stiffness`). Large in the tyre's linear range, where a slip
+    (4,) each, from :func:`predict`). Large in the tyre's linear range, where a slip
     error moves the force and mu does not; small near the limit, where mu sets the force."""
     p = model.planar
     slip = math.hypot(noise.slip, noise.speed / max(abs(op.vx), 1.0))
@@ -211,16 +218,6 @@ def noise_sigma(measurements: str, noise: NoiseModel, op: OperatingPoint, model:
                 math.hypot(noise.yaw_rate, op.period * math.sqrt(float(moment @ moment)) / p.iz),
                 noise.side_difference, noise.side_difference]
     return np.array(sig)
-
-
-def local_stiffness(state: np.ndarray, op: OperatingPoint, model: FrictionModel,
-                    dk: float = 1e-3, da: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
-    """(dFx/dkappa [N], dFy/dalpha [N/rad]) (4,) of each tyre at the estimate ``state`` (9,),
-    by central differences (the four evaluations in one call)."""
-    kappa = op.kappa + slip_offsets(state) + np.array([[dk], [-dk], [0.0], [0.0]])
-    alpha = op.alpha + np.array([[0.0], [0.0], [da], [-da]])
-    fx, fy = op.tyre.forces(kappa, alpha, state[MU], model.side)
-    return (fx[0] - fx[1]) / (2 * dk), (fy[2] - fy[3]) / (2 * da)
 
 
 def utilisation(frame_force_x: np.ndarray, op: OperatingPoint, mu: np.ndarray, model: FrictionModel) -> np.ndarray:

@@ -23,14 +23,8 @@ and slip-angle inputs (:func:`.model.noise_sigma`), so the filters lean on a whe
 its force says something about mu. A road has at least the friction a wheel is seen to use:
 the estimate never falls below the wheel's used friction (its force over its load, low-passed
 over ``used_friction_tau``) minus ``used_friction_margin``; without that floor the filters can
-explain a moderately used tyre by a saturated one on a slippery road plus a slip offset, and
-follow the force down (measured: mu 0.8 estimated at 0.05 while accelerating at 0.4 g).
-
-The slip offsets of the state (:mod:`.model`) are off by default (initial std 1e-4, no random
-walk): on the development runs (the mu step under torque, accelerate-brake on mu 0.8, DLC 72
-km/h on mu 0.8, seed 1) they traded against the friction, a moderately used tyre being
-explained as well by a lower friction and a larger slip, and the mean RMS error over the three
-was 0.64 (UKF) and 0.68 (IMM) summed without them against 0.86 and 0.77 with them.
+explain a moderately used tyre by a saturated one on a slippery road with a larger slip,
+and follow the force down (measured: mu 0.8 estimated at 0.05 while accelerating at 0.4 g).
 """
 
 from __future__ import annotations
@@ -41,9 +35,8 @@ import numpy as np
 
 from controllers.estimators.friction.filters import FilterSettings, Measurement
 from controllers.estimators.friction.lateral import RearAxle, lateral_velocity_step
-from controllers.estimators.friction.model import (MU, FrictionModel, NoiseModel, local_stiffness,
-                                                   measured_longitudinal_force, operating_point, slip_offsets,
-                                                   utilisation)
+from controllers.estimators.friction.model import (FrictionModel, NoiseModel, measured_longitudinal_force,
+                                                   operating_point, utilisation)
 from vehsim.ecu_api import ConfigError, Input, PluginContext, RateOptions, Signal, param
 
 
@@ -55,16 +48,6 @@ class FrictionOptions(RateOptions):
     mu_walk: float = param(0.3, unit="1/sqrt(s)", lo=0.0, hi=10.0, doc="random-walk std of mu (eq 11's Q)")
     mu_min: float = param(0.05, unit="-", lo=0.0, hi=1.0, doc="lower end of the physical range")
     mu_max: float = param(1.3, unit="-", lo=0.1, hi=3.0, doc="upper end of the physical range")
-    slip_offset_walk: float = param(0.0, unit="1/sqrt(s)", lo=0.0, hi=1.0,
-                                    doc="random-walk std of each wheel's slip-estimate offset (0: fixed)")
-    slip_offset_sigma0: float = param(1e-4, unit="-", lo=1e-5, hi=0.5,
-                                      doc="initial std of the slip offsets (1e-4: in effect off, see the docs)")
-    slip_offset_max: float = param(0.015, unit="-", lo=1e-4, hi=0.5,
-                                   doc="bound of the slip offsets (3 x the chain's slip error: the friction must not hide in them)")
-    common_offset_walk: float = param(0.0, unit="1/sqrt(s)", lo=0.0, hi=1.0,
-                                      doc="random-walk std of the slip offset common to all wheels (speed error)")
-    common_offset_sigma0: float = param(1e-4, unit="-", lo=1e-5, hi=0.5,
-                                        doc="initial std of the common slip offset (1e-4: in effect off)")
     accel_sigma: float = param(0.3, unit="m/s^2", lo=1e-4, hi=100.0,
                                doc="noise of ax and ay: sensor and model (drag, grade, roll)")
     wheel_accel_sigma: float = param(20.0, unit="rad/s^2", lo=1e-3, hi=1e4,
@@ -100,9 +83,20 @@ class FrictionOptions(RateOptions):
         noise = NoiseModel(self.accel_sigma, self.wheel_accel_sigma, self.yaw_rate_sigma, self.side_difference_sigma,
                            self.slip_sigma, self.speed_sigma, self.slip_angle_sigma)
         return FilterSettings(measurements, noise, self.mu_walk, self.mu_sigma0, self.mu_min, self.mu_max,
-                              self.slip_offset_walk, self.slip_offset_sigma0, self.slip_offset_max,
-                              self.common_offset_walk, self.common_offset_sigma0,
                               adaptive, forgetting, r_floor, r_ceiling)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SageHusaOptions(FrictionOptions):
+    forgetting: float = param(0.98, unit="-", lo=0.95, hi=0.995, doc="Sage-Husa forgetting factor b (eq 15)")
+    r_floor: float = param(0.25, unit="-", lo=1e-6, hi=1.0,
+                           doc="smallest eigenvalue of R, in units of the nominal noise variance")
+    r_ceiling: float = param(1e4, unit="-", lo=1.0, hi=1e8,
+                             doc="largest eigenvalue of R, in units of the nominal noise variance")
+
+    def adaptive_settings(self, measurements: str) -> FilterSettings:
+        """The settings of a Sage-Husa AUKF on ``measurements``."""
+        return self.settings(measurements, True, self.forgetting, self.r_floor, self.r_ceiling)
 
 
 MU_OUTPUTS = (Signal("mu", "-", "road friction under each wheel", per_wheel=True),)
@@ -111,7 +105,6 @@ COMMON_SIGNALS = (
     Signal("excitation", "-", "utilisation of the estimated friction (measured Fx, load share of m ay)",
            per_wheel=True),
     Signal("held", "-", "1 while the wheel's estimate is held (low excitation or speed)", per_wheel=True),
-    Signal("slip_offset", "-", "estimated offset of the chain's slip estimate b_i + c", per_wheel=True),
     Signal("vy", "m/s", "lateral velocity the slip angles use"),
     Signal("used_friction", "-", "friction each wheel is seen to use (low-passed; the estimate's floor + margin)",
            per_wheel=True),
@@ -152,22 +145,21 @@ class FrictionEstimator:
         else:
             self._vy = lateral_velocity_step(self._vy, vx, sensors.ay, sensors.yaw_rate, self._period, o.vy_tau,
                                              self._axle)
-        kappa = np.nan_to_num(inputs["kappa"])
+        kappa = inputs["kappa"]
+        kappa[~np.isfinite(kappa)] = 0.0          # before the slip estimator's first update
         yaw_prev = sensors.yaw_rate if self._yaw_prev is None else self._yaw_prev
         self._yaw_prev = sensors.yaw_rate
         op = operating_point(sensors, self._model, vx, self._vy, kappa, yaw_prev, self._period)
-        x = self.estimate()
         force = measured_longitudinal_force(op, self._model)
-        exc = utilisation(force, op, x[MU], self._model)
+        exc = utilisation(force, op, self.estimate(), self._model)
         self._used += (utilisation(force, op, 1.0, self._model) - self._used) * min(self._period / o.used_friction_tau, 1.0)
         floor = np.minimum(self._used - o.used_friction_margin, o.mu_max)
         slow = vx < o.min_speed
         held = (exc < o.excitation_min) | slow
         if not slow:     # slip and slip angles mean nothing near a standstill: no update at all
-            self._step(Measurement(op, held, local_stiffness(x, op, self._model), floor))
-        x, var = self.estimate(), self.variance()
-        return {"mu": x[MU], "mu_sigma": np.sqrt(np.maximum(var[MU], 0.0)), "excitation": exc,
-                "held": held.astype(float), "slip_offset": slip_offsets(x), "vy": self._vy,
+            self._step(Measurement(op, held, floor))
+        return {"mu": self.estimate(), "mu_sigma": np.sqrt(np.maximum(self.variance(), 0.0)), "excitation": exc,
+                "held": held.astype(float), "vy": self._vy,
                 "used_friction": self._used.copy(), **self._signals()}
 
     # ---- what a subclass provides ------------------------------------------------------
@@ -181,9 +173,9 @@ class FrictionEstimator:
         return {}
 
     def estimate(self) -> np.ndarray:
-        """The state estimate (9,): mu, slip offsets per wheel and common (:mod:`.model`)."""
+        """The friction estimate (4,)."""
         raise NotImplementedError
 
     def variance(self) -> np.ndarray:
-        """The variances of the state estimate (9,)."""
+        """The variances of the friction estimate (4,)."""
         raise NotImplementedError

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from controllers.estimators.friction.filters import FrictionUKF
 from controllers.estimators.friction.model import MEASUREMENT_SETS
-from controllers.estimators.friction.plugin import COMMON_SIGNALS, FrictionEstimator, FrictionOptions
+from controllers.estimators.friction.plugin import COMMON_SIGNALS, FrictionEstimator, FrictionOptions, SageHusaOptions
 from vehsim.ecu_api import Signal, param
 
 
@@ -23,12 +23,8 @@ class UkfFrictionOptions(FrictionOptions):
 
 
 @dataclass(frozen=True, kw_only=True)
-class AukfFrictionOptions(UkfFrictionOptions):
-    forgetting: float = param(0.98, unit="-", lo=0.95, hi=0.995, doc="Sage-Husa forgetting factor b (eq 15)")
-    r_floor: float = param(0.25, unit="-", lo=1e-6, hi=1.0,
-                           doc="smallest eigenvalue of R, in units of the nominal noise variance")
-    r_ceiling: float = param(1e4, unit="-", lo=1.0, hi=1e8,
-                             doc="largest eigenvalue of R, in units of the nominal noise variance")
+class AukfFrictionOptions(SageHusaOptions, UkfFrictionOptions):
+    pass
 
 
 class UkfFriction(FrictionEstimator):
@@ -60,8 +56,7 @@ class AukfFriction(UkfFriction):
 
     def _build(self, ctx):
         o = self.options
-        settings = o.settings(o.measurements, True, o.forgetting, o.r_floor, o.r_ceiling)
-        self._kf = FrictionUKF(self._model, settings, self._period, o.mu_initial)
+        self._kf = FrictionUKF(self._model, o.adaptive_settings(o.measurements), self._period, o.mu_initial)
 
     def _signals(self):
         return {"noise_scale": self._kf.noise_scale}
