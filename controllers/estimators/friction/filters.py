@@ -2,10 +2,12 @@
 adaptation (seed 000 eqs 14-16) and per-wheel hold, and the IMM of two of them (eqs 21-28).
 
 The algebra is filterpy's: :class:`FrictionUKF` is an ``UnscentedKalmanFilter`` (Merwe scaled
-sigma points, the unscented transform, its predict and update) and the IMM is filterpy's
+sigma points and weights, the unscented transform, its update) and the IMM is filterpy's
 ``IMMEstimator``, whose mixing, likelihood weighting and fusion are eqs 21-28. What this module
 adds around them:
 
+* the predict of a random walk in closed form (the unscented transform of the identity is x,
+  P + Q exactly) and the sigma points built in one array operation;
 * the measurement model of a whole sigma-point set in one vectorised call (the forces of
   every sigma point and wheel at once: :func:`.model.predict`), served to filterpy's update
   row by row; the update's argument is the :class:`Measurement` of the tick (operating point

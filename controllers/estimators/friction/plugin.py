@@ -10,21 +10,26 @@ steer, wheel accelerations, motor torques, brake pressures. Model: the ECU's veh
 ``.tir`` (:mod:`.model`), friction scaled by mu.
 
 Published: ``mu`` (4,) and ``mu_sigma`` (4,), its standard deviation, clipped to
-[mu_min, mu_max]. A wheel is held (keeps its estimate and variance) while its excitation is below
-``excitation_min``; below ``min_speed`` no filter is updated at all (slips mean nothing near
-a standstill, and Sage-Husa would learn their noise): in the tyre's linear range the
-force does not depend on mu and an estimate would drift with the model errors. The
-excitation (recorded) is the utilisation of the estimated friction,
-:func:`.model.utilisation`: the wheel's longitudinal force as its own dynamics measure it
-and its load share of m a_y, over mu_estimate Fz; model-free but for the scale, so a road
-slipperier than the estimate shows as a high utilisation before the estimate knows it. The
-channels' noise grows with the tyre's local stiffness times the uncertainty of the slip
-and slip-angle inputs (:func:`.model.noise_sigma`), so the filters lean on a wheel where
-its force says something about mu. A road has at least the friction a wheel is seen to use:
-the estimate never falls below the wheel's used friction (its force over its load, low-passed
-over ``used_friction_tau``) minus ``used_friction_margin``; without that floor the filters can
-explain a moderately used tyre by a saturated one on a slippery road with a larger slip,
-and follow the force down (measured: mu 0.8 estimated at 0.05 while accelerating at 0.4 g).
+[mu_min, mu_max].
+
+Hold. In the tyre's linear range the force does not depend on mu and an estimate would drift
+with the model errors, so a wheel is held (keeps its estimate and variance) while its
+excitation is below ``excitation_min``. The excitation (recorded) is the utilisation of the
+estimated friction, :func:`.model.utilisation`: the wheel's longitudinal force as its own
+dynamics measure it and its load share of m a_y, over mu_estimate Fz; model-free but for the
+scale, so a road slipperier than the estimate shows as a high utilisation before the
+estimate knows it. Below ``min_speed`` no filter is updated at all (slips mean nothing near
+a standstill, and Sage-Husa would learn their noise).
+
+Noise. The channels' noise grows with the tyre's local stiffness times the uncertainty of the
+slip and slip-angle inputs (:func:`.model.noise_sigma`), so the filters lean on a wheel where
+its force says something about mu.
+
+Floor. A road has at least the friction a wheel is seen to use: the estimate never falls
+below the wheel's used friction (its force over its load, low-passed over
+``used_friction_tau``) minus ``used_friction_margin``. Without that floor the filters can
+explain a moderately used tyre by a saturated one on a slippery road with a larger slip, and
+follow the force down (measured: mu 0.8 estimated at 0.05 while accelerating at 0.4 g).
 """
 
 from __future__ import annotations
