@@ -133,12 +133,20 @@ def test_a_signal_while_writing_waits_for_complete_outputs(tmp_path, monkeypatch
     _assert_complete(tmp_path / "r")
 
 
+def _terminal_signals():
+    """In the child: SIGINT and SIGTERM as a terminal gives them. A suite started in the
+    background (`cmd &` in a script, nohup) ignores SIGINT, the child inherits that, and
+    vehsim rightly keeps an ignored signal ignored."""
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_DFL)
+
+
 def _run_cli_and_signal(tmp_path, signum):
     """Start `vehsim run` in a subprocess, signal it once it is simulating, wait for it."""
     out = tmp_path / "r"
     proc = subprocess.Popen([sys.executable, "-m", "vehsim.cli", "run", "straight_coast", "--out", str(out),
                              "--duration", "600", "--quiet", "--set", "output.rrd=false"],
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_terminal_signals)
     # the lock file appears when the run directory is opened, just before the simulation
     deadline = time.monotonic() + 120
     while not (out / ".vehsim.lock").exists() and time.monotonic() < deadline:
