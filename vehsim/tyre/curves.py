@@ -33,6 +33,32 @@ def canonical_column(header: str, names) -> str:
     return base
 
 
+def parse_columns(path, rows: list[list[str]], names: list[str], wanted, optional,
+                  finite_optional: bool) -> dict[str, np.ndarray]:
+    """The columns ``wanted`` of the CSV data ``rows[1:]`` (header ``names``, canonical) as
+    float arrays, NaN where a column is absent or an ``optional`` cell is blank; a row of the
+    wrong length, a cell that is not a number or a non-finite one (in an optional column only
+    if ``finite_optional``) is a ConfigError naming ``path``, the row and the column."""
+    data = {n: np.full(len(rows) - 1, np.nan) for n in wanted}
+    for i, row in enumerate(rows[1:]):
+        if len(row) != len(names):
+            raise ConfigError(path, f"row {i + 2}", row, f"{len(names)} comma-separated values")
+        for name, cell in zip(names, row):
+            if name not in data:
+                continue
+            cell = cell.strip()
+            if cell == "" and name in optional:
+                continue
+            try:
+                value = float(cell)
+            except ValueError:
+                raise ConfigError(path, f"row {i + 2} column {name}", cell, "a number") from None
+            if not np.isfinite(value) and (finite_optional or name not in optional):
+                raise ConfigError(path, f"row {i + 2} column {name}", cell, "a finite number")
+            data[name][i] = value
+    return data
+
+
 def _column_name(header: str) -> str:
     return canonical_column(header, _REQUIRED + _OPTIONAL)
 
@@ -58,22 +84,7 @@ def eval_csv(tir_path, inputs_csv, out_csv, use_mode: int = 111) -> Path:
     for req in _REQUIRED:
         if req not in names:
             raise ConfigError(inputs_csv, "header", rows[0], f"must contain column {req!r} (SI units)")
-    data = {n: np.full(len(rows) - 1, np.nan) for n in _REQUIRED + _OPTIONAL}
-    for i, row in enumerate(rows[1:]):
-        if len(row) != len(names):
-            raise ConfigError(inputs_csv, f"row {i + 2}", row, f"{len(names)} comma-separated values")
-        for name, cell in zip(names, row):
-            if name not in data:
-                continue
-            cell = cell.strip()
-            if cell == "" and name in _OPTIONAL:
-                continue
-            try:
-                data[name][i] = float(cell)
-            except ValueError:
-                raise ConfigError(inputs_csv, f"row {i + 2} column {name}", cell, "a number") from None
-            if not np.isfinite(data[name][i]) and name in _REQUIRED:
-                raise ConfigError(inputs_csv, f"row {i + 2} column {name}", cell, "a finite number")
+    data = parse_columns(inputs_csv, rows, names, _REQUIRED + _OPTIONAL, _OPTIONAL, finite_optional=False)
     res = tyre.evaluate(*(data[n] for n in _REQUIRED), P=data["P"], omega=data["omega"], use_mode=use_mode)
     out_csv = Path(out_csv)
     out_csv.parent.mkdir(parents=True, exist_ok=True)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from vehsim.errors import ConfigError
-from vehsim.tyre.curves import canonical_column
+from vehsim.tyre.curves import canonical_column, parse_columns
 
 REQUIRED = ("Fz", "kappa", "alpha", "gamma", "Vx", "Fx", "Fy")
 OPTIONAL = ("P",)
@@ -68,21 +68,8 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
             raise ConfigError(path, "header", rows[0], f"must contain column {req!r} ({need})")
     if len(rows) < 2:
         raise ConfigError(path, "rows", 0, need + " (no data rows)")
-    cols = {n: i for i, n in enumerate(names) if n in REQUIRED + OPTIONAL}
-    data = {n: np.full(len(rows) - 1, np.nan) for n in cols}
-    for r, row in enumerate(rows[1:]):
-        if len(row) != len(names):
-            raise ConfigError(path, f"row {r + 2}", row, f"{len(names)} comma-separated values")
-        for name, i in cols.items():
-            cell = row[i].strip()
-            if cell == "" and name in OPTIONAL:
-                continue
-            try:
-                data[name][r] = float(cell)
-            except ValueError:
-                raise ConfigError(path, f"row {r + 2} column {name}", cell, "a number") from None
-            if not np.isfinite(data[name][r]):
-                raise ConfigError(path, f"row {r + 2} column {name}", cell, "a finite number")
+    present = [n for n in REQUIRED + OPTIONAL if n in names]
+    data = parse_columns(path, rows, names, present, OPTIONAL, finite_optional=True)
     if "P" not in data:
         data["P"] = np.full(len(rows) - 1, np.nan)
     return data
