@@ -16,21 +16,13 @@ import sys
 import numpy as np
 
 import vehsim
-from vehsim.config import load_toml
 from vehsim.paths import SCENARIOS_DIR
 
 
-def _scenario(name: str, stack: str | None):
-    path = SCENARIOS_DIR / f"{name}.toml"
-    data = load_toml(path)
-    if stack:
-        data.pop("controller", None)
-        data["stack"] = stack
-    return vehsim.scenario_from_dict(data, path, **{"output.rrd": False})
-
-
 def _timed(name: str, stack: str | None, repeats: int = 2):
-    sc = _scenario(name, stack)
+    """The best of ``repeats`` runs of ``name`` (with ``stack`` in place of its passthrough)."""
+    sc = vehsim.load_scenario(SCENARIOS_DIR / f"{name}.toml", **{"output.rrd": False},
+                              **({"stack": stack} if stack else {}))
     vehsim.run(sc)                                  # warm-up
     runs = [vehsim.run(sc) for _ in range(repeats)]
     best = min(runs, key=lambda r: r.wall_time)

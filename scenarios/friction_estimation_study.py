@@ -33,7 +33,6 @@ from pathlib import Path
 import numpy as np
 
 import vehsim
-from vehsim.config import load_toml
 from vehsim.output import markdown_table
 from vehsim.paths import MODELS_DIR, SCENARIOS_DIR
 
@@ -56,13 +55,9 @@ CASES = (
 
 
 def scenario(name: str, overrides: dict):
-    """The bundled scenario ``name`` with the friction stack (replacing its passthrough)."""
-    path = SCENARIOS_DIR / f"{name}.toml"
-    data = load_toml(path)
-    data.pop("controller", None)
-    data.pop("estimator", None)
-    data["stack"] = STACK
-    return vehsim.scenario_from_dict(data, path, **overrides)
+    """The bundled scenario ``name`` with the friction stack (its passthrough controller gives
+    way to the stack)."""
+    return vehsim.load_scenario(SCENARIOS_DIR / f"{name}.toml", stack=STACK, **overrides)
 
 
 def wheel_metrics(t: np.ndarray, est: np.ndarray, truth: np.ndarray) -> dict:

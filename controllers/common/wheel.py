@@ -34,6 +34,15 @@ def wheel_ground_speed(vx: float, vy: float, yaw_rate: float, steer: np.ndarray,
     return (vx - yaw_rate * y) * c + (vy + yaw_rate * x) * s
 
 
+def wheel_lateral_speed(vx: float, vy: float, yaw_rate: float, steer: np.ndarray,
+                        wheel_xy: np.ndarray) -> np.ndarray:
+    """Speed of each wheel centre across its heading [m/s] (+ to the wheel's left):
+    -(vx - r y_i) sin delta_i + (vy + r x_i) cos delta_i."""
+    x, y = wheel_xy[:, 0], wheel_xy[:, 1]
+    c, s = np.cos(steer), np.sin(steer)
+    return -(vx - yaw_rate * y) * s + (vy + yaw_rate * x) * c
+
+
 def cg_speed_from_wheels(ground_speed: np.ndarray, vy: float, yaw_rate: float, steer: np.ndarray,
                          wheel_xy: np.ndarray) -> np.ndarray:
     """The inverse of :func:`wheel_ground_speed`: the CG's vx [m/s] each wheel's ground speed

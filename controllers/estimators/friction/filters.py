@@ -85,8 +85,9 @@ class SigmaPoints(MerweScaledSigmaPoints):
 
 
 def _random_walk(x: np.ndarray, dt: float) -> np.ndarray:
-    return x                                                   # eq 11: x(k+1) = I x(k) + xi(k)
-    # (FrictionUKF.predict takes the exact shortcut; filterpy's constructor wants an fx)
+    """Eq 11, x(k+1) = I x(k) + xi(k): filterpy's constructor wants an fx; FrictionUKF.predict
+    takes the exact shortcut instead of transforming sigma points through it."""
+    return x
 
 
 class FrictionUKF(UnscentedKalmanFilter):

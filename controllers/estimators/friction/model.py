@@ -47,6 +47,7 @@ import numpy as np
 
 from controllers.common.magic_formula import LoadPoint, MagicFormula
 from controllers.common.planar import PlanarParams, longitudinal_acceleration, wheel_loads
+from controllers.common.wheel import wheel_ground_speed, wheel_lateral_speed
 from vehsim.ecu_api import GRAVITY, Calibration, SensorFrame
 
 MEASUREMENT_SETS = ("longitudinal", "combined", "both")
@@ -108,11 +109,8 @@ class OperatingPoint:
 def slip_angles(vx: float, vy: float, yaw_rate: float, steer: np.ndarray, wheel_xy: np.ndarray) -> np.ndarray:
     """Slip angle of each wheel [rad] (4,), as the plant's tyre sees it: alpha = atan(v_y / |v_x|)
     of the wheel centre's velocity in wheel axes (ISO-W: a positive alpha gives a negative Fy)."""
-    x, y = wheel_xy[:, 0], wheel_xy[:, 1]
-    c, s = np.cos(steer), np.sin(steer)
-    u, w = vx - yaw_rate * y, vy + yaw_rate * x
-    along, across = u * c + w * s, -u * s + w * c
-    return np.arctan(across / np.maximum(np.abs(along), 1.0))
+    along = wheel_ground_speed(vx, vy, yaw_rate, steer, wheel_xy)
+    return np.arctan(wheel_lateral_speed(vx, vy, yaw_rate, steer, wheel_xy) / np.maximum(np.abs(along), 1.0))
 
 
 def operating_point(frame: SensorFrame, model: FrictionModel, vx: float, vy: float, kappa: np.ndarray,
@@ -220,14 +218,14 @@ def noise_sigma(measurements: str, noise: NoiseModel, op: OperatingPoint, model:
     return np.array(sig)
 
 
-def utilisation(frame_force_x: np.ndarray, op: OperatingPoint, mu: np.ndarray, model: FrictionModel) -> np.ndarray:
-    """How much of the estimated friction each wheel uses (4,) [-]: its longitudinal force as
-    its wheel dynamics measure it (``frame_force_x`` [N]) and its share of the lateral force
-    m a_y in proportion to its load, over mu Fz. Model-free but for the scaling: a road
-    slipperier than the estimate shows as a utilisation of mu_true / mu_estimate or more."""
+def used_friction(frame_force_x: np.ndarray, op: OperatingPoint, model: FrictionModel) -> np.ndarray:
+    """The friction each wheel is seen to use (4,) [-]: its longitudinal force as its wheel
+    dynamics measure it (``frame_force_x`` [N]) and its share of the lateral force m a_y in
+    proportion to its load, over Fz. Model-free: a road has at least this friction, and one
+    slipperier than the estimate shows as a use of mu_true / mu_estimate of it or more."""
     fz = np.maximum(op.fz, 0.05 * model.planar.m * GRAVITY / 4)
     lateral = model.planar.m * op.ay * fz / fz.sum()
-    return np.hypot(frame_force_x, lateral) / (np.maximum(mu, 1e-3) * fz)
+    return np.hypot(frame_force_x, lateral) / fz
 
 
 def measured_longitudinal_force(op: OperatingPoint, model: FrictionModel) -> np.ndarray:

@@ -15,10 +15,10 @@ Published: ``mu`` (4,) and ``mu_sigma`` (4,), its standard deviation, clipped to
 Hold. In the tyre's linear range the force does not depend on mu and an estimate would drift
 with the model errors, so a wheel is held (keeps its estimate and variance) while its
 excitation is below ``excitation_min``. The excitation (recorded) is the utilisation of the
-estimated friction, :func:`.model.utilisation`: the wheel's longitudinal force as its own
-dynamics measure it and its load share of m a_y, over mu_estimate Fz; model-free but for the
-scale, so a road slipperier than the estimate shows as a high utilisation before the
-estimate knows it. Below ``min_speed`` no filter is updated at all (slips mean nothing near
+estimated friction: the friction the wheel is seen to use (:func:`.model.used_friction`: its
+longitudinal force as its own dynamics measure it and its load share of m a_y, over Fz) over
+mu_estimate; model-free but for the scale, so a road slipperier than the estimate shows as a
+high utilisation before the estimate knows it. Below ``min_speed`` no filter is updated at all (slips mean nothing near
 a standstill, and Sage-Husa would learn their noise).
 
 Noise. The channels' noise grows with the tyre's local stiffness times the uncertainty of the
@@ -41,7 +41,7 @@ import numpy as np
 from controllers.estimators.friction.filters import FilterSettings, Measurement
 from controllers.estimators.friction.lateral import RearAxle, lateral_velocity_step
 from controllers.estimators.friction.model import (FrictionModel, NoiseModel, measured_longitudinal_force,
-                                                   operating_point, utilisation)
+                                                   operating_point, used_friction)
 from vehsim.ecu_api import ConfigError, Input, PluginContext, RateOptions, Signal, param
 
 
@@ -155,9 +155,9 @@ class FrictionEstimator:
         yaw_prev = sensors.yaw_rate if self._yaw_prev is None else self._yaw_prev
         self._yaw_prev = sensors.yaw_rate
         op = operating_point(sensors, self._model, vx, self._vy, kappa, yaw_prev, self._period)
-        force = measured_longitudinal_force(op, self._model)
-        exc = utilisation(force, op, self.estimate(), self._model)
-        self._used += (utilisation(force, op, 1.0, self._model) - self._used) * min(self._period / o.used_friction_tau, 1.0)
+        used = used_friction(measured_longitudinal_force(op, self._model), op, self._model)
+        exc = used / np.maximum(self.estimate(), 1e-3)     # the utilisation of the estimated friction
+        self._used += (used - self._used) * min(self._period / o.used_friction_tau, 1.0)
         floor = np.minimum(self._used - o.used_friction_margin, o.mu_max)
         slow = vx < o.min_speed
         held = (exc < o.excitation_min) | slow

@@ -31,7 +31,6 @@ class UkfFriction(FrictionEstimator):
     """Conventional UKF: fixed Q and R (the nominal noise of each channel)."""
 
     Options = UkfFrictionOptions
-    SIGNALS = COMMON_SIGNALS
 
     def _build(self, ctx):
         o = self.options
