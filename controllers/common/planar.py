@@ -84,11 +84,12 @@ def wheel_loads(ax: float, ay: float, p: PlanarParams) -> np.ndarray:
 
 def body_forces(fx: np.ndarray, fy: np.ndarray, steer: np.ndarray, p: PlanarParams) -> np.ndarray:
     """Eqs 1-3 with a steer angle per wheel (4WS): [sum Fx, sum Fy] [N] in the body frame and
-    the yaw moment Mz [N m] about the CG of tyre forces ``fx``, ``fy`` (4,) in wheel axes."""
+    the yaw moment Mz [N m] about the CG of tyre forces ``fx``, ``fy`` (..., 4) in wheel axes;
+    returns (..., 3) (one row per set of forces, e.g. a filter's sigma points)."""
     c, s = np.cos(steer), np.sin(steer)
     fxb, fyb = c * fx - s * fy, s * fx + c * fy
     xy = p.wheel_xy
-    return np.array([fxb.sum(), fyb.sum(), float(np.sum(xy[:, 0] * fyb - xy[:, 1] * fxb))])
+    return np.stack([fxb.sum(axis=-1), fyb.sum(axis=-1), (xy[:, 0] * fyb - xy[:, 1] * fxb).sum(axis=-1)], axis=-1)
 
 
 def wheel_spin_acceleration(drive_torque: np.ndarray, brake_torque: np.ndarray, fx: np.ndarray,

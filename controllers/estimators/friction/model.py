@@ -46,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.common.magic_formula import LoadPoint, MagicFormula
-from controllers.common.planar import PlanarParams, longitudinal_acceleration, wheel_loads
+from controllers.common.planar import PlanarParams, body_forces, longitudinal_acceleration, wheel_loads
 from controllers.common.wheel import wheel_ground_speed, wheel_lateral_speed
 from vehsim.ecu_api import GRAVITY, Calibration, SensorFrame
 
@@ -142,17 +142,14 @@ def predict(mu: np.ndarray, op: OperatingPoint, model: FrictionModel,
                             model.side)
     stiffness = ((fx[n] - fx[n + 1]) / (2 * dk), (fy[n + 2] - fy[n + 3]) / (2 * da))
     fx, fy = fx[:n], fy[:n]
-    c, s = np.cos(op.steer), np.sin(op.steer)
-    fxb, fyb = c * fx - s * fy, s * fx + c * fy                          # eqs 1-3, per wheel
-    ax = (fxb.sum(axis=1) - model.drag * op.vx * abs(op.vx)) / p.m     # eq 1
+    sum_fx, sum_fy, mz = body_forces(fx, fy, op.steer, p).T               # eqs 1-3
+    ax = (sum_fx - model.drag * op.vx * abs(op.vx)) / p.m                # eq 1
     cols = [ax]
     if measurements in ("longitudinal", "both"):
         spin = (op.drive_torque - op.brake_torque - p.radius * fx) / p.wheel_inertia   # eq 4
         cols.extend(spin.T)
     if measurements in ("combined", "both"):
-        xy = p.wheel_xy
-        mz = (xy[:, 0] * fyb - xy[:, 1] * fxb).sum(axis=1)               # eq 3
-        cols += [fyb.sum(axis=1) / p.m, op.yaw_rate_prev + op.period * mz / p.iz,
+        cols += [sum_fy / p.m, op.yaw_rate_prev + op.period * mz / p.iz,
                  mu[:, 0] - mu[:, 1], mu[:, 2] - mu[:, 3]]
     return np.column_stack(cols), stiffness
 
