@@ -133,3 +133,29 @@ def test_sine_dwell_profile_timing():
     assert drv.update(1.0 + ev.first_peak, _frame()).steering_wheel_angle == pytest.approx(math.radians(150))
     # plain sine keeps its 0.5 Hz default
     assert profile_value(Profile(kind="sine", amplitude=1.0), 0.5) == pytest.approx(1.0)
+
+
+def test_random_steer_profile():
+    """The multisine random input: the RMS of a sine of the same amplitude over its period
+    (16 / frequency), periodic, smooth, seeded, and over after ``cycles`` periods."""
+    p = Profile(kind="random", amplitude=20.0, frequency=1.0, start=2.0, cycles=2.0, seed=4)
+    tt = 2.0 + np.arange(0.0, 16.0, 0.01)
+    u = np.array([profile_value(p, x) for x in tt])
+    assert np.sqrt(np.mean(u ** 2)) == pytest.approx(20.0 / math.sqrt(2.0), rel=1e-9)
+    assert profile_value(p, 3.3) == pytest.approx(profile_value(p, 3.3 + 16.0), abs=1e-9)
+    assert np.max(np.abs(np.diff(u))) < 2 * math.pi * 1.0 * 20.0 * 0.01 * 4     # band-limited to 1 Hz
+    assert profile_value(p, 2.0 + 32.5) == 0.0 and profile_value(p, 1.5) == 0.0
+    other = Profile(kind="random", amplitude=20.0, frequency=1.0, start=2.0, seed=5)
+    assert abs(profile_value(other, 3.3) - profile_value(p, 3.3)) > 1e-3
+
+
+def test_an_array_of_profiles_is_their_sum():
+    sine = {"kind": "sine", "amplitude": 10.0, "frequency": 0.5}
+    step = {"kind": "step", "amplitude": 3.0, "start": 1.0}
+    drv = create("driver", "open_loop", {"steer": [sine, step], "brake": step})
+    t = 1.3
+    expected = 10.0 * math.sin(2 * math.pi * 0.5 * t) + 3.0
+    assert drv.update(t, _frame()).steering_wheel_angle == pytest.approx(math.radians(expected))
+    assert drv.update(t, _frame()).brake_pressure == pytest.approx(3.0)
+    with pytest.raises(ConfigError, match=r"steer\[1\]\.kind"):
+        create("driver", "open_loop", {"steer": [sine, {"kind": "wobble"}]})

@@ -44,6 +44,8 @@ def test_an_unbound_input_binds_to_the_only_producer():
     assert sc.stack.estimators[1].bindings == {"vx": ("kf", "vx"), "radius_scale": ("kf", "radius_scale")}
     sc = _scenario(estimators=[_est("naive_speed", "v"), _est("wheel_slip", "slip")])
     assert sc.stack.estimators[1].bindings == {"vx": ("v", "vx")}     # optional: left unbound
+    sc = _scenario(estimators=[_est("kalman_speed", "kf"), _est("wheel_slip", "slip", inputs={"radius_scale": False})])
+    assert sc.stack.estimators[1].bindings == {"vx": ("kf", "vx")}    # optional set false: unbound
 
 
 @pytest.mark.parametrize("estimators, field, message", [
@@ -54,6 +56,8 @@ def test_an_unbound_input_binds_to_the_only_producer():
      "estimators[1].inputs.vx", "no estimator with id 'nope'"),
     ([_est("naive_speed", "a"), _est("wheel_slip", inputs={"vx": "a.vy"})],
      "estimators[1].inputs.vx", "has no output 'vy'"),
+    ([_est("naive_speed", "a"), _est("wheel_slip", inputs={"vx": False})],
+     "estimators[1].inputs.vx", "input 'vx' is required"),
     ([_est("naive_speed", "a"), _est("wheel_slip", inputs={"speed": "a.vx"})],
      "estimators[1].inputs.speed", "unknown input"),
     ([_est("naive_speed", "a"), _est("wheel_slip", "b", inputs={"vx": "b.vx"})],

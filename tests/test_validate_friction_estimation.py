@@ -30,11 +30,11 @@ import numpy as np
 import pytest
 
 import vehsim
-from conftest import SCENARIOS
+from conftest import SCENARIOS, recorded_frames
 from controllers.estimators.friction.imm import ImmAukfFriction
 from controllers.estimators.friction.ukf import AukfFriction, UkfFriction
 from vehsim.calibration import MagicFormulaTyre, calibration_of, load_vehicle, resolve_tyre
-from vehsim.ecu_api import Inputs, PluginContext, SensorFrame
+from vehsim.ecu_api import Inputs, PluginContext
 
 ESTIMATORS = ("ukf", "aukf", "imm")
 WHEELS = ("fl", "fr", "rl", "rr")
@@ -69,22 +69,13 @@ def _replay(res, estimator, period=0.01):
     veh = load_vehicle("seed000_ev")
     estimator.reset(PluginContext(calibration_of(veh, MagicFormulaTyre.from_tir(resolve_tyre(veh.wheel.tyre, veh.source))),
                                   period, 1, id="oracle"))
-    col = {q: np.column_stack([res[f"{q}_{w}"] for w in WHEELS])
-           for q in ("sensor.wheel_speed", "sensor.wheel_accel", "sensor.steer", "sensor.motor_torque",
-                     "sensor.brake_pressure", "kappa", "mu_road")}
-    t = res["t"]
-    step = int(round(period / (t[1] - t[0])))
+    col = {q: np.column_stack([res[f"{q}_{w}"] for w in WHEELS]) for q in ("kappa", "mu_road")}
     bus = np.zeros(5)
     inputs = Inputs(bus, {"vx": 0, "kappa": slice(1, 5)})
     mu, truth = [], []
-    for i in range(step, len(t), step):
-        frame = SensorFrame(t=t[i], accel=np.array([res["sensor.ax"][i], res["sensor.ay"][i], res["sensor.az"][i]]),
-                            gyro=np.array([res["sensor.roll_rate"][i], res["sensor.pitch_rate"][i], res["sensor.yaw_rate"][i]]),
-                            wheel_speed=col["sensor.wheel_speed"][i], wheel_accel=col["sensor.wheel_accel"][i],
-                            steer=col["sensor.steer"][i], steering_wheel_angle=res["sensor.steering_wheel_angle"][i],
-                            motor_torque=col["sensor.motor_torque"][i], brake_pressure=col["sensor.brake_pressure"][i])
+    for i, frame in recorded_frames(res, period):
         bus[0], bus[1:5] = res["vx"][i], col["kappa"][i]
-        mu.append(estimator.update(t[i], frame, inputs, None)["mu"])
+        mu.append(estimator.update(frame.t, frame, inputs, None)["mu"])
         truth.append(col["mu_road"][i])
     return np.array(mu), np.array(truth)
 

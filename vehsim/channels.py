@@ -71,6 +71,8 @@ DERIVED_CHANNELS: tuple[tuple[str, str, str], ...] = (
     ("yaw_rate_ref", "rad/s", ("seed 000 friction-bounded reference yaw rate (eqs 29-31), from "
                                "cmd.steer_front (else steering-wheel angle / ratio), vx and the road mu at the start")),
     ("beta_rate", "rad/s", "d beta/dt, Savitzky-Golay derivative (order 2, 50 ms window; -3 dB at about 11 Hz)"),
+    ("fy_front", "N", "front axle lateral force: fy_fl + fy_fr (each in its wheel frame)"),
+    ("fy_rear", "N", "rear axle lateral force: fy_rl + fy_rr"),
 )
 
 

@@ -107,7 +107,8 @@ def phase_band(band: mx.PhasePlaneBand | mx.PhasePlaneTable, scenario,
 
 def derived_channels(scenario, ch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The derived channels of a run (``yaw_rate_ref`` only when steering was recorded)."""
-    out = {"beta_rate": beta_rate(ch["t"], ch["beta"])}
+    out = {"beta_rate": beta_rate(ch["t"], ch["beta"]),
+           "fy_front": ch["fy_fl"] + ch["fy_fr"], "fy_rear": ch["fy_rl"] + ch["fy_rr"]}
     ref = yaw_rate_ref(scenario, ch)
     if ref is not None:
         out["yaw_rate_ref"] = ref.values

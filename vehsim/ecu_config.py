@@ -22,9 +22,11 @@ An input left unbound binds to the only estimator with an output of that name; n
 required input) or several are load errors, as are cycles, unknown producers, unit or shape
 mismatches and a controller chain whose types do not fit (the first layer takes the
 driver's demand, each next one what the layer above produces, the last produces an
-ActuatorCommand). Each error names the file and the field. Validation checks each plug-in's
-class, options and rate without building it: its code runs in the run. The single ``[estimator]`` and
-``[controller]`` tables of older scenarios load as one-element lists.
+ActuatorCommand). An optional input set to ``false`` stays unbound: the plug-in keeps its
+own default even where an estimator publishes that name. Each error names the file and the
+field. Validation checks each plug-in's class, options and rate without building it: its
+code runs in the run. The single ``[estimator]`` and ``[controller]`` tables of older
+scenarios load as one-element lists.
 """
 
 from __future__ import annotations
@@ -217,6 +219,11 @@ def _bind(stage_id: str, where: str, declared: tuple[Input, ...], table: dict,
         field_name = f"{where}.inputs.{inp.name}"
         if inp.name in table:
             ref = table[inp.name]
+            if ref is False:
+                if inp.optional:
+                    continue
+                raise ConfigError(source, field_name, ref, f"input '{inp.name}' is required: bind it as "
+                                  f"\"<estimator id>.<output>\"")
             if not isinstance(ref, str) or "." not in ref:
                 raise ConfigError(source, field_name, ref, 'a reference "<estimator id>.<output>"')
             pid, _, out_name = ref.partition(".")

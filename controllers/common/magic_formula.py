@@ -151,6 +151,13 @@ class LoadPoint:
         return gxa * fx0, side * (gyk * fy0 + svyk)                                 # (4.E50, 4.E58)
 
 
+def wheel_sides(tyre_side: str) -> np.ndarray:
+    """``side`` per wheel (4,), fl fr rl rr: +1 where the wheel is on the tyre file's TYRESIDE
+    (``tyre_side``, LEFT or RIGHT), -1 where it is the mirror image."""
+    file_left = tyre_side.upper() == "LEFT"
+    return np.array([1.0 if (w in ("fl", "rl")) == file_left else -1.0 for w in ("fl", "fr", "rl", "rr")])
+
+
 def _shape(b, c, e, x):
     """The Magic Formula's sine argument C atan(B x - E (B x - atan(B x))) (eq 6 without D)."""
     bx = b * x

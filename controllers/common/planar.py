@@ -17,7 +17,8 @@ from vehsim.ecu_api import GRAVITY, Calibration
 class PlanarParams:
     """m [kg], iz [kg m^2], lf, lr, h [m], track_front, track_rear [m], radius (4,) [m]
     (effective rolling radii), wheel_inertia [kg m^2], pitch_gradient [rad/(m/s^2)] (body
-    pitch per longitudinal acceleration, + nose down for braking: see :func:`pitch_gradient`)."""
+    pitch per longitudinal acceleration, + nose down for braking: see :func:`pitch_gradient`),
+    roll_gradient [rad/(m/s^2)] (body roll per lateral acceleration, :func:`roll_gradient`)."""
 
     m: float
     iz: float
@@ -29,6 +30,7 @@ class PlanarParams:
     radius: np.ndarray
     wheel_inertia: float
     pitch_gradient: float
+    roll_gradient: float
 
     @classmethod
     def from_calibration(cls, cal: Calibration) -> PlanarParams:
@@ -36,7 +38,7 @@ class PlanarParams:
         v = cal.vehicle
         return cls(v.mass.total, v.mass.yaw_inertia, v.mass.cg_to_front_axle, v.mass.cg_to_rear_axle,
                    v.mass.cg_height, v.track.front, v.track.rear, np.asarray(cal.tyre.rolling_radius, float),
-                   v.wheel.spin_inertia, pitch_gradient(cal))
+                   v.wheel.spin_inertia, pitch_gradient(cal), roll_gradient(cal))
 
     @property
     def wheelbase(self) -> float:
@@ -70,6 +72,31 @@ def longitudinal_acceleration(specific_force_x: float, pitch_grad: float) -> flo
     a_x = f_x / (1 - g pitch_grad). Without it 0.8 g of braking reads about 4 % too high,
     an error that integrates to metres per second."""
     return specific_force_x / (1.0 - GRAVITY * pitch_grad)
+
+
+def roll_gradient(cal: Calibration) -> float:
+    """Quasi-static body roll per lateral acceleration, d phi / d a_y [rad/(m/s^2)] (positive:
+    cornering to the left rolls the right side down, phi + right side down).
+
+    Springs and anti-roll bars, (k_wheel / 2 + k_bar) B^2 per axle, in series with the tyres'
+    vertical stiffness (k_t / 2) B^2, roll axis at the ground (the wheels travel on vertical
+    slides), all the mass at the CG height h: phi = m h a_y / (K_front + K_rear - m g h).
+    """
+    v = cal.vehicle
+    kt = float(cal.tyre.params["VERTICAL_STIFFNESS"])
+    k_roll = 0.0
+    for axle, b in ((v.suspension.front, v.track.front), (v.suspension.rear, v.track.rear)):
+        k_susp = (0.5 * axle.wheel_rate + axle.anti_roll) * b * b
+        k_roll += 1.0 / (1.0 / k_susp + 1.0 / (0.5 * kt * b * b))
+    mh = v.mass.total * v.mass.cg_height
+    return mh / (k_roll - mh * GRAVITY)
+
+
+def lateral_acceleration(specific_force_y: float, roll_grad: float) -> float:
+    """a_y [m/s^2] from the accelerometer's specific force f_y [m/s^2] of a rolling body:
+    f_y = a_y + g sin(phi) (phi + right side down), phi = roll_grad a_y (small angles), so
+    a_y = f_y / (1 + g roll_grad). An SUV rolls 2-3 deg at 0.3 g, which reads 10 % high."""
+    return specific_force_y / (1.0 + GRAVITY * roll_grad)
 
 
 def wheel_loads(ax: float, ay: float, p: PlanarParams) -> np.ndarray:

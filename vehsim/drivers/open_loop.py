@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from vehsim.config import from_mapping
+from vehsim.config import from_mapping, param
 from vehsim.drivers.speed_hold import SpeedHold, SpeedHoldOptions
 from vehsim.ecu_api import DriverDemand, PluginContext, SensorFrame
 from vehsim.profiles import Profile, profile_value
@@ -13,9 +13,12 @@ from vehsim.profiles import Profile, profile_value
 
 @dataclass(frozen=True, kw_only=True)
 class OpenLoopOptions(SpeedHoldOptions):
-    steer: Profile = Profile()            # steering-wheel angle [deg]
-    torque: Profile = Profile()           # total wheel torque [N m], added to the PI output
-    brake: Profile = Profile()            # brake pressure [bar]
+    """Each channel is a profile or an array of profiles that add up."""
+
+    steer: tuple[Profile, ...] = param((Profile(),), single=True, doc="steering-wheel angle [deg]")
+    torque: tuple[Profile, ...] = param((Profile(),), single=True,
+                                        doc="total wheel torque [N m], added to the PI output")
+    brake: tuple[Profile, ...] = param((Profile(),), single=True, doc="brake pressure [bar]")
 
 
 class OpenLoopDriver:

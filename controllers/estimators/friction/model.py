@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.common.magic_formula import LoadPoint, MagicFormula
+from controllers.common.magic_formula import LoadPoint, MagicFormula, wheel_sides
 from controllers.common.planar import PlanarParams, body_forces, longitudinal_acceleration, wheel_loads
 from controllers.common.wheel import wheel_ground_speed, wheel_lateral_speed
 from vehsim.ecu_api import GRAVITY, Calibration, SensorFrame
@@ -71,10 +71,9 @@ class FrictionModel:
     @classmethod
     def from_calibration(cls, cal: Calibration) -> FrictionModel:
         v = cal.vehicle
-        file_left = cal.tyre.side.upper() == "LEFT"
-        side = np.array([1.0 if (w in ("fl", "rl")) == file_left else -1.0 for w in ("fl", "fr", "rl", "rr")])
         return cls(PlanarParams.from_calibration(cal), MagicFormula.from_params(cal.tyre.params, v.wheel.mu_test),
-                   np.asarray(v.brake.gains, float), 0.5 * v.aero.air_density * v.aero.drag_area, side)
+                   np.asarray(v.brake.gains, float), 0.5 * v.aero.air_density * v.aero.drag_area,
+                   wheel_sides(cal.tyre.side))
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,1 @@
+"""Vehicle-state estimators (seed 004): joint state and parameter estimation on ECU models."""
