@@ -16,8 +16,11 @@
       and writing the outputs to a .txt file that this process polls for and reads;
     - file exchange with a model process per evaluation (this script with ``--once``), the
       way a compiled simulation model is run in batch from files: a new process that starts,
-      reads the inputs, evaluates, writes the outputs and exits.
-  The ratios come from one run of this script.
+      reads the inputs, evaluates, writes the outputs and exits; and the same process doing
+      nothing but start and build its model (``--startup``), to show what that part costs.
+  The persistent process is the like-for-like comparison of the exchange itself; the process
+  per evaluation is dominated by start-up (interpreter, imports, model construction). Both
+  sides poll for their file (yielding the CPU between looks). The ratios come from one run.
 
 Everything in one process after warm-ups, so the ratios compare like with like on a machine
 whose speed drifts between minutes.
@@ -40,6 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from controllers.common.jacobian import DEFAULT_STEP  # noqa: E402
 from controllers.estimators.state.estimation_model import (CF, CR, N_STATE, STATE_SCALE,  # noqa: E402
                                                            EstimationModel, transition)
 
@@ -60,13 +64,15 @@ def perturbed_states() -> np.ndarray:
     x = np.zeros(N_STATE)
     x[:3] = 0.1, 0.2, 0.01
     x[CF], x[CR] = 1.9e5, 2.1e5
-    steps = np.diag(6e-6 * np.maximum(np.abs(x), STATE_SCALE))
+    steps = np.diag(DEFAULT_STEP * np.maximum(np.abs(x), STATE_SCALE))
     return np.concatenate([x[None], x + steps, x - steps])
 
 
 def evaluate_file(model: EstimationModel, src: Path, dst: Path) -> None:
-    """Read the states and input from ``src`` (.txt), write the next states to ``dst``."""
+    """Read the states and input from ``src`` (.txt) and remove it, then write the next states
+    to ``dst`` (the next input can only come after ``dst``, so it is never the one removed)."""
     data = np.loadtxt(src, ndmin=2)
+    src.unlink()
     tmp = dst.with_suffix(".tmp")
     np.savetxt(tmp, transition(data[1:], data[0, :INPUT.size], model, DT))
     os.replace(tmp, dst)                     # the reader never sees a half-written file
@@ -88,16 +94,21 @@ def _wait_for(path: Path, proc: subprocess.Popen | None = None, timeout: float =
             raise RuntimeError(f"the model process exited with {proc.returncode}")
         if time.perf_counter() > end:
             raise TimeoutError(f"no {path.name} after {timeout} s")
+        time.sleep(0)                          # yield the CPU to the other side
 
 
-def serve(folder: Path) -> int:
-    """The persistent model process: evaluate every ``in.txt`` that appears until ``stop``."""
+def serve(folder: Path, idle_timeout: float = 60.0) -> int:
+    """The persistent model process: evaluate every ``in.txt`` that appears until ``stop``,
+    its parent is gone or nothing came for ``idle_timeout`` [s]."""
     model = evoque_model()
-    src, dst, stop = folder / "in.txt", folder / "out.txt", folder / "stop"
-    while not stop.exists():
+    parent = os.getppid()
+    src, stop = folder / "in.txt", folder / "stop"
+    last = time.perf_counter()
+    while not stop.exists() and os.getppid() == parent and time.perf_counter() - last < idle_timeout:
         if src.exists():
-            evaluate_file(model, src, dst)
-            src.unlink()
+            evaluate_file(model, src, folder / "out.txt")
+            last = time.perf_counter()
+        time.sleep(0)
     return 0
 
 
@@ -137,8 +148,12 @@ def coupling(evaluations: int, once_evaluations: int) -> dict:
             np.loadtxt(dst, ndmin=2)
             dst.unlink()
         once = (time.perf_counter() - t0) / once_evaluations
+        t0 = time.perf_counter()
+        for _ in range(once_evaluations):
+            subprocess.run([sys.executable, __file__, "--startup"], check=True)
+        startup = (time.perf_counter() - t0) / once_evaluations
     return {"in_memory_us": memory * 1e6, "file_persistent_process_us": persistent * 1e6,
-            "file_process_per_evaluation_us": once * 1e6,
+            "file_process_per_evaluation_us": once * 1e6, "process_startup_us": startup * 1e6,
             "ratio_persistent_process": persistent / memory, "ratio_process_per_evaluation": once / memory,
             "file_result_max_abs_difference": float(np.max(np.abs(got - expected)))}
 
@@ -173,9 +188,13 @@ def main(argv=None) -> int:
     ap.add_argument("--once-evaluations", type=int, default=5, help="timed evaluations with a process each")
     ap.add_argument("--serve", type=Path, help=argparse.SUPPRESS)
     ap.add_argument("--once", type=Path, nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--startup", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.serve:
         return serve(args.serve)
+    if args.startup:
+        evoque_model()
+        return 0
     if args.once:
         evaluate_file(evoque_model(), *args.once)
         return 0
@@ -190,6 +209,8 @@ def main(argv=None) -> int:
           f"  ({c['ratio_persistent_process']:.0f}x)")
     print(f"  .txt exchange, process per call     {c['file_process_per_evaluation_us']:12.1f} us"
           f"  ({c['ratio_process_per_evaluation']:.0f}x)")
+    print(f"  of which the process start-up       {c['process_startup_us']:12.1f} us"
+          "  (interpreter, imports, model)")
     print(f"  (file results equal the in-memory ones to {c['file_result_max_abs_difference']:.1e})")
     print("tyre-force EKF, us per update (evoque_daily_driving, 100 Hz):")
     for pid, v in out["us_per_update"].items():

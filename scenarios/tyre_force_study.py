@@ -5,8 +5,8 @@ its baselines against the plant's true tyre forces, sideslip and tyre stiffness.
 
 Estimators (scenarios/stacks/tyre_forces_variants.toml, all in each run, one tuning each):
 ``ekf`` (the tuning of scenarios/stacks/tyre_forces.toml), ``seed_q`` (the seed's process
-noise as published), ``fixed`` (no parameter estimation), ``eq2_only`` (seed 004 eq 2's
-measurements, no lateral acceleration) and ``planar`` (the richer planar model).
+noise as published), ``fixed`` (no parameter estimation), ``no_ay`` (no lateral
+acceleration: the wheel speeds and the yaw rate) and ``planar`` (the richer planar model).
 
 Cases on evoque_ev (rear motors, equal torque):
 
@@ -26,8 +26,10 @@ EKF's lateral velocity (scenarios/stacks/friction_with_ekf_sideslip.toml) and wi
 complementary vy filter, in one run each: RMS error of vy and of mu per wheel. (No yaw
 controller exists yet to take the sideslip.)
 
-Metrics (``vehsim.reference.tyre_forces``, from 5 s on): sideslip RMS and max error [deg],
-per-axle Fy and per-wheel Fx RMSE [N] and NRMSE (RMSE / range of the truth), and the
+Metrics (``vehsim.reference.tyre_forces``, from 5 s on in the daily runs, from 1 s in the
+DLC, whose first lane change starts at 2.5 s): sideslip RMS and max error [deg], per-axle Fy
+and per-wheel Fx RMSE [N], NRMSE (RMSE / range of the truth) and relative RMSE (RMSE / RMS of
+the truth), and the
 cornering stiffnesses over the second half of the run against the plant tyre's linear
 stiffness at the current loads. The issue's targets in the mild run (Fy and Fx NRMSE < 10 %,
 sideslip RMS < 0.3 deg) and seed 004's claims ("the reference signals are closely tracked" for
@@ -52,9 +54,14 @@ from vehsim.paths import MODELS_DIR, SCENARIOS_DIR
 from vehsim.reference.tyre_forces import tyre_force_errors
 
 STACK = "tyre_forces_variants"
-ESTIMATORS = ("ekf", "seed_q", "fixed", "eq2_only", "planar")
+ESTIMATORS = ("ekf", "seed_q", "fixed", "no_ay", "planar")
 TARGETS = {"fy_nrmse": 0.10, "fx_nrmse": 0.10, "beta_rms_deg": 0.3}   # the issue's, mild run
 PRODUCTION = {"sensors.preset": "production", "ecu.mass_scale": 1.1}
+
+
+# from when each run is scored [s]: the daily run's filter start-up is out by 5 s (its steer
+# starts at 2 s); the DLC's first lane change starts at about 2.5 s, after 1 s of settling
+START = {"evoque_daily_driving": 5.0, "evoque_dlc_80": 1.0}
 
 
 def cases(soft_tyre: Path) -> tuple[tuple[str, str, dict, bool], ...]:
@@ -80,8 +87,8 @@ def soft_tyre_file(out: Path) -> Path:
 def run_case(out: Path, k: int, label: str, name: str, overrides: dict, seed: int) -> dict:
     scenario = vehsim.load_scenario(SCENARIOS_DIR / f"{name}.toml", stack=STACK, seed=seed, **overrides)
     res = vehsim.run(scenario, out / f"{k}_{name}_s{seed}")
-    errors = {pid: tyre_force_errors(res, pid) for pid in ESTIMATORS}
-    t = res["t"] >= 5.0
+    errors = {pid: tyre_force_errors(res, pid, start=START[name]) for pid in ESTIMATORS}
+    t = res["t"] >= START[name]
     return {"case": label, "scenario": name, "seed": seed, "status": res.status, "errors": errors,
             "speed_kph": [float(np.min(res["speed"][t]) * 3.6), float(np.max(res["speed"][t]) * 3.6)],
             "ay_max": float(np.max(np.abs(res["ay"][t]))),
@@ -124,8 +131,8 @@ def mean(rows: list[dict], label: str, getter) -> float:
 
 
 def estimator_table(rows: list[dict]) -> str:
-    head = ["case", "estimator", "beta RMS [deg]", "beta max error [deg]", "Fy front NRMSE", "Fy rear NRMSE",
-            "c front est / ref [kN/rad]", "c rear est / ref [kN/rad]"]
+    head = ["case", "estimator", "beta RMS [deg]", "beta max error [deg]", "Fy front NRMSE / rel. RMSE",
+            "Fy rear NRMSE / rel. RMSE", "c front est / ref [kN/rad]", "c rear est / ref [kN/rad]"]
     body = []
     for label in dict.fromkeys(r["case"] for r in rows):
         for pid in ESTIMATORS:
@@ -134,7 +141,8 @@ def estimator_table(rows: list[dict]) -> str:
             st = {a: (m(lambda e: e["stiffness"][a]["estimate_N_per_rad"]) / 1e3,
                       m(lambda e: e["stiffness"][a]["reference_N_per_rad"]) / 1e3) for a in ("front", "rear")}
             body.append([label, pid, f"{m(lambda e: e['beta_rms_deg']):.3f}", f"{m(lambda e: e['beta_max_error_deg']):.2f}",
-                         f"{100 * m(lambda e: e['fy_front']['nrmse']):.1f} %", f"{100 * m(lambda e: e['fy_rear']['nrmse']):.1f} %",
+                         *(f"{100 * m(lambda e: e[f'fy_{a}']['nrmse']):.1f} / "
+                           f"{100 * m(lambda e: e[f'fy_{a}']['relative_rmse']):.1f} %" for a in ("front", "rear")),
                          f"{st['front'][0]:.0f} / {st['front'][1]:.0f}", f"{st['rear'][0]:.0f} / {st['rear'][1]:.0f}"])
     return markdown_table(head, body)
 

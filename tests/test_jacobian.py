@@ -4,8 +4,9 @@ References: the linear bicycle model's state matrix A (controllers.common.bicycl
 with and without pneumatic trails) for seed 004's single-track estimation model in [beta, r]
 (the same linear dynamics written in sideslip: dbeta/dt = dvy/dt / v); the closed form of a
 smooth nonlinear function; the batched evaluation against the column-by-column one.
-Tolerance: 1e-7 relative (the central difference's error with the default step is about
-eps^(2/3)).
+Tolerances: 1e-8 (smooth function) and 1e-7 (bicycle) relative, the central difference's
+error with the default step being about eps^(2/3); batched = column by column to 1e-12, its
+value f(x) bit-identical.
 """
 
 from __future__ import annotations

@@ -85,8 +85,10 @@ def test_finds_the_true_stiffnesses_and_sideslip(cal):
 def test_with_the_seeds_process_noise_the_stiffnesses_stay_near_the_prior(cal):
     states, frames = _truth(cal)
     out = _estimate(cal, frames)
-    prior = float(np.sum(cal.tyre.cornering_stiffness[:2]))
-    assert np.mean([o["c_front"] for o in out[-500:]]) > 0.9 * prior > states[-1, CF] * 1.05
+    half = len(out) // 2
+    for slot, name in ((CF, "c_front"), (CR, "c_rear")):
+        ratio = np.mean([o[name] for o in out[half:]]) / states[-1, slot]
+        assert ratio > 1.05, (name, ratio)          # truth 0.85 x prior: not found (measured 1.11-1.13)
 
 
 def test_longitudinal_force_is_the_wheel_equation(cal):

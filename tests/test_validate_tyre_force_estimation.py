@@ -10,9 +10,11 @@ current loads (``vehsim.reference.tyre_forces``). Metrics from 5 s on; NRMSE = R
   sideslip RMS error < 0.3 deg (0.09 deg). The run stays within the issue's envelope
   (30-80 km/h, |ay| < 3 m/s^2).
 * Its axle stiffness estimates are within 15 % of the tyre's linear stiffness at the current
-  load (measured 11 % front, 4 % rear: what makes the single-track model reproduce the yaw
-  rate and a_y is below the tyres' stiffness, with or without camber in the plant;
-  scenarios/tyre_force_study.py and the README's Evidence).
+  load (measured 11 % front, 4 % rear). Not the issue's "converges to": the estimate is what
+  makes the single-track model reproduce the yaw rate and a_y, 8 % below the plant's own
+  axle Fy / alpha at the front even without camber (scenarios/tyre_force_study.py, README
+  Evidence), so the bound is that structural gap plus the roll camber's 10 %, a guard against
+  a filter that drifts rather than a convergence criterion.
 * Joint estimation: the same recorded sensors replayed with the ECU's tyre 20 % soft in
   cornering (LKY 0.8) give stiffnesses within 3 % of those from the right prior (measured
   0.1 %); with the seed's published process noise they stay at least 10 % apart (18 %).
@@ -20,12 +22,12 @@ current loads (``vehsim.reference.tyre_forces``). Metrics from 5 s on; NRMSE = R
   the plant's roll per lateral acceleration (a fit over the run; measured 3 %), and the
   corrected a_y is within 0.05 m/s^2 RMS of the truth (0.027).
 * ``evoque_dlc_80`` (ISO 3888-1 at 80 km/h, |ay| up to 6.6 m/s^2, beyond the seed's
-  envelope): sideslip RMS error < 0.6 deg (measured 0.41 deg), Fy NRMSE < 5 % (1.7 / 1.4 %).
+  envelope), scored from 1 s so that both lane changes count: sideslip RMS error < 0.6 deg
+  (measured 0.40 deg), Fy NRMSE < 5 % (1.6 / 1.3 %; relative RMSE 6.2 / 5.1 %), rear Fx NRMSE
+  < 15 % (2.6-2.8 %).
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 import pytest
@@ -40,6 +42,7 @@ from vehsim.ecu_api import NO_INPUTS, PluginContext
 from vehsim.reference.tyre_forces import tyre_force_errors
 
 TUNED = {"q_yaw_rate": 1e-4, "stiffness_walk": 0.2}       # scenarios/stacks/tyre_forces.toml
+DLC = {"beta_rms_deg": 0.6, "fy_nrmse": 0.05, "fx_rear_nrmse": 0.15}
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +118,7 @@ def test_roll_correction_of_the_lateral_accelerometer(runs):
 
 
 def test_the_double_lane_change(runs):
-    e = tyre_force_errors(runs["evoque_dlc_80"], "ekf")
-    assert e["beta_rms_deg"] < 0.6
-    assert e["fy_front"]["nrmse"] < 0.05 and e["fy_rear"]["nrmse"] < 0.05
-    assert math.isfinite(e["stiffness"]["front"]["estimate_N_per_rad"])
+    e = tyre_force_errors(runs["evoque_dlc_80"], "ekf", start=1.0)     # both lane changes
+    assert e["beta_rms_deg"] < DLC["beta_rms_deg"]
+    assert max(e["fy_front"]["nrmse"], e["fy_rear"]["nrmse"]) < DLC["fy_nrmse"]
+    assert max(e["fx_rl"]["nrmse"], e["fx_rr"]["nrmse"]) < DLC["fx_rear_nrmse"]

@@ -95,7 +95,7 @@ def roll_gradient(cal: Calibration) -> float:
 def lateral_acceleration(specific_force_y: float, roll_grad: float) -> float:
     """a_y [m/s^2] from the accelerometer's specific force f_y [m/s^2] of a rolling body:
     f_y = a_y + g sin(phi) (phi + right side down), phi = roll_grad a_y (small angles), so
-    a_y = f_y / (1 + g roll_grad). An SUV rolls 2-3 deg at 0.3 g, which reads 10 % high."""
+    a_y = f_y / (1 + g roll_grad). evoque_ev rolls 6.2 deg/g: its accelerometer reads 11 % high."""
     return specific_force_y / (1.0 + GRAVITY * roll_grad)
 
 

@@ -9,7 +9,9 @@ Jacobians are central finite differences of the estimation model itself.
   roll- and pitch-corrected accelerations. vx is the chain's speed estimate when an input is
   bound, else integrated from the IMU, dvx/dt = a_x + r vy with vy = vx beta (seed 004:
   "numerically integrated from IMU measured vehicle body accelerations"), pulled towards the
-  wheels' speed with a time constant against the accelerometer bias.
+  wheels' speed with a time constant against the accelerometer bias. vy is not integrated a
+  second time on its own: the filter's sideslip is that integration (dbeta/dt = a_y / v - r
+  through the model) corrected by the measured a_y, where a lone integration drifts.
 * Measurements: seed 004 eq 2's four wheel speeds (times the calibrated radii [m/s]) and the
   IMU's yaw rate and lateral acceleration (``lateral_acceleration``; the seed's IMU "also
   serve[s] as measurement data"). Eq 2's first two channels, steer and absolute speed, are the
@@ -71,15 +73,20 @@ class EkfTyreForceOptions(RateOptions):
     ay_sigma: float = param(0.15, unit="m/s^2", lo=1e-4, hi=10.0, doc="noise of the lateral acceleration")
     speed_tau: float = param(2.0, unit="s", lo=0.01, hi=1000.0,
                              doc="IMU-integrated vx: time constant of its pull to the wheels' speed")
-    lateral_acceleration: bool = param(True, doc="measure a_y (false: seed 004 eq 2's wheel speeds and the yaw rate only)")
+    lateral_acceleration: bool = param(True, doc="measure a_y (false: the wheel speeds and the yaw rate only)")
     min_speed: float = param(3.0, unit="m/s", lo=0.0, hi=50.0, doc="below: predict only")
     rolling_resistance: bool = param(True, doc="take the ECU tyre's rolling resistance out of Fx")
 
     def validate(self, source, prefix):
+        def where(key):
+            return f"{prefix}.{key}" if prefix else key
         lo, hi = self.stiffness_range
         if not lo < hi:
-            raise ConfigError(source, f"{prefix}.stiffness_range" if prefix else "stiffness_range",
-                              self.stiffness_range, "must be (low, high) with low < high")
+            raise ConfigError(source, where("stiffness_range"), self.stiffness_range,
+                              "must be (low, high) with low < high")
+        if self.aligning_moment and self.model != "single_track":
+            raise ConfigError(source, where("aligning_moment"), True,
+                              f"only the single_track model has it (model = {self.model!r})")
 
 
 class StiffnessEKF(ExtendedKalmanFilter):
@@ -121,7 +128,8 @@ class EkfTyreForces:
         self._model = EstimationModel.from_calibration(o.model, cal, o.aligning_moment)
         self._planar = PlanarParams.from_calibration(cal)
         self._tyre = MagicFormula.from_params(cal.tyre.params, cal.vehicle.wheel.mu_test)
-        self._loaded_radius = cal.vehicle.wheel.rolling_radius
+        # the vehicle file's wheel radius: on evoque_ev seed 004's loaded radius r_l (Table I)
+        self._wheel_radius = cal.vehicle.wheel.rolling_radius
         self._brake = np.asarray(cal.vehicle.brake.gains, float)
         self._dt = ctx.period
         c = np.asarray(cal.tyre.cornering_stiffness, float)
@@ -138,6 +146,7 @@ class EkfTyreForces:
         kf.R = np.diag(np.array([o.wheel_speed_sigma ** 2] * 4 + [o.yaw_rate_sigma ** 2, o.ay_sigma ** 2])[self._rows])
         self._kf = kf
         self._vx: float | None = None
+        self._h_at: tuple = (None, None)
 
     def _forward_speed(self, sensors, inputs, ax: float, beta: float) -> float:
         """vx [m/s]: the chain's estimate if bound, else the IMU integration (module docstring)."""
@@ -159,7 +168,7 @@ class EkfTyreForces:
         torque = sensors.motor_torque - self._brake * np.maximum(sensors.brake_pressure, 0.0) * spin
         if self.options.rolling_resistance:
             torque = torque - self._tyre.rolling_resistance_torque(wheel_loads(ax, ay, self._planar)) * spin
-        return (torque - self._planar.wheel_inertia * sensors.wheel_accel) / self._loaded_radius
+        return (torque - self._planar.wheel_inertia * sensors.wheel_accel) / self._wheel_radius
 
     def update(self, t, sensors, inputs, last_command):
         o, kf, p = self.options, self._kf, self._planar
@@ -182,9 +191,16 @@ class EkfTyreForces:
                 "beta_sigma": float(sd[BETA]), "c_front": float(x[CF]), "c_rear": float(x[CR]),
                 "c_front_sigma": float(sd[CF]), "c_rear_sigma": float(sd[CR]), "vx": vx}
 
-    def _measurement(self, state: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return measurement(state[:, 0], u, self._model)[self._rows].reshape(-1, 1)
-
     def _measurement_jacobian(self, state: np.ndarray, u: np.ndarray) -> np.ndarray:
-        jac = central_difference(measurement, state[:, 0], u, self._model, scale=STATE_SCALE, batched=True)
+        """H at ``state``; h there comes from the same batched call (filterpy's update asks for
+        H, then h, at the same state)."""
+        jac, h = central_difference(measurement, state[:, 0], u, self._model, scale=STATE_SCALE,
+                                    batched=True, with_value=True)
+        self._h_at = (state.copy(), h[self._rows].reshape(-1, 1))
         return jac[self._rows]
+
+    def _measurement(self, state: np.ndarray, u: np.ndarray) -> np.ndarray:
+        at, h = self._h_at
+        if np.array_equal(at, state):
+            return h
+        return measurement(state[:, 0], u, self._model)[self._rows].reshape(-1, 1)

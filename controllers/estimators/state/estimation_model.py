@@ -77,7 +77,7 @@ class SingleTrackParams:
         return np.array([[self.lf, bf], [self.lf, -bf], [-self.lr, br], [-self.lr, -br]])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PlanarTrackParams:
     """The planar model: the vehicle (:class:`PlanarParams`), the ECU's tyre, the axle
     stiffnesses the tyre has at the static loads [N/rad] (2,), each wheel's side of the tyre
@@ -148,7 +148,7 @@ def planar_forces(x: np.ndarray, u: np.ndarray, p: PlanarTrackParams):
     return fy[..., 0] + fy[..., 1], fy[..., 2] + fy[..., 3], forces[..., 1], forces[..., 2]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class EstimationModel:
     """A model the filter can run: its parameters and the function giving (Fy_front, Fy_rear,
     Fy, Mz) from (x, u, params)."""
@@ -159,16 +159,16 @@ class EstimationModel:
 
     @classmethod
     def from_calibration(cls, name: str, cal: Calibration, aligning: bool = False) -> EstimationModel:
-        """``aligning``: the single track with the tyres' aligning moments (the planar model
-        leaves them out)."""
-        if name == "single_track":
-            return cls(name, SingleTrackParams.from_calibration(cal, aligning), single_track_forces)
-        if name == "planar":
-            return cls(name, PlanarTrackParams.from_calibration(cal), planar_forces)
-        raise ValueError(f"unknown estimation model {name!r} (single_track, planar)")
+        """Model ``name`` (a key of :data:`MODELS`) on the ECU's calibration; ``aligning``: the
+        single track with the tyres' aligning moments (the planar model has none)."""
+        build, forces = MODELS[name]
+        return cls(name, build(cal, aligning), forces)
 
 
-MODEL_NAMES = ("single_track", "planar")
+# name: (parameters from (calibration, aligning), force function)
+MODELS = {"single_track": (SingleTrackParams.from_calibration, single_track_forces),
+          "planar": (lambda cal, aligning: PlanarTrackParams.from_calibration(cal), planar_forces)}
+MODEL_NAMES = tuple(MODELS)
 
 
 def derivatives(x: np.ndarray, u: np.ndarray, model: EstimationModel) -> np.ndarray:
