@@ -123,3 +123,17 @@ def wheel_spin_acceleration(drive_torque: np.ndarray, brake_torque: np.ndarray, 
                             p: PlanarParams) -> np.ndarray:
     """Eq 4: omega_dot [rad/s^2] (4,) = (T_d - T_b - R F_x) / I_w."""
     return (np.asarray(drive_torque) - np.asarray(brake_torque) - p.radius * np.asarray(fx)) / p.wheel_inertia
+
+
+def resisting_torque(brake_gain: np.ndarray, brake_pressure: np.ndarray, rolling_resistance: np.ndarray | float,
+                     wheel_speed: np.ndarray) -> np.ndarray:
+    """T_b of eq 4 [N m] (4,): the friction brake k_brk p (``brake_gain`` [N m/bar], pressure
+    [bar], negative pressures as 0) plus the rolling-resistance torque [N m], against the spin
+    (signed by ``wheel_speed``)."""
+    return (brake_gain * np.maximum(brake_pressure, 0.0) + rolling_resistance) * np.sign(wheel_speed)
+
+
+def wheel_longitudinal_force(drive_torque: np.ndarray, brake_torque: np.ndarray, wheel_accel: np.ndarray,
+                             wheel_inertia: float, radius: np.ndarray | float) -> np.ndarray:
+    """Eq 4 solved for the tyre force: F_x [N] (4,) = (T_d - T_b - I_w omega_dot) / R."""
+    return (drive_torque - brake_torque - wheel_inertia * wheel_accel) / radius

@@ -46,7 +46,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.common.magic_formula import LoadPoint, MagicFormula, wheel_sides
-from controllers.common.planar import PlanarParams, body_forces, longitudinal_acceleration, wheel_loads
+from controllers.common.planar import (PlanarParams, body_forces, longitudinal_acceleration, resisting_torque,
+                                       wheel_loads, wheel_longitudinal_force, wheel_spin_acceleration)
 from controllers.common.wheel import wheel_ground_speed, wheel_lateral_speed
 from vehsim.ecu_api import GRAVITY, Calibration, SensorFrame
 
@@ -119,9 +120,8 @@ def operating_point(frame: SensorFrame, model: FrictionModel, vx: float, vy: flo
     p = model.planar
     ax = longitudinal_acceleration(frame.ax, p.pitch_gradient)
     fz = np.maximum(wheel_loads(ax, frame.ay, p), 0.0)
-    spin = np.sign(frame.wheel_speed)
-    against_spin = (model.brake_gain * np.maximum(frame.brake_pressure, 0.0)
-                    + model.tyre.rolling_resistance_torque(fz)) * spin
+    against_spin = resisting_torque(model.brake_gain, frame.brake_pressure, model.tyre.rolling_resistance_torque(fz),
+                                    frame.wheel_speed)
     return OperatingPoint(vx, vy, frame.yaw_rate, yaw_rate_prev, period, ax, frame.ay, frame.steer, fz,
                           np.asarray(kappa, float), slip_angles(vx, vy, frame.yaw_rate, frame.steer, p.wheel_xy),
                           frame.motor_torque, against_spin, frame.wheel_accel, model.tyre.at_load(fz))
@@ -145,7 +145,7 @@ def predict(mu: np.ndarray, op: OperatingPoint, model: FrictionModel,
     ax = (sum_fx - model.drag * op.vx * abs(op.vx)) / p.m                # eq 1
     cols = [ax]
     if measurements in ("longitudinal", "both"):
-        spin = (op.drive_torque - op.brake_torque - p.radius * fx) / p.wheel_inertia   # eq 4
+        spin = wheel_spin_acceleration(op.drive_torque, op.brake_torque, fx, p)   # eq 4
         cols.extend(spin.T)
     if measurements in ("combined", "both"):
         cols += [sum_fy / p.m, op.yaw_rate_prev + op.period * mz / p.iz,
@@ -227,4 +227,4 @@ def used_friction(frame_force_x: np.ndarray, op: OperatingPoint, model: Friction
 def measured_longitudinal_force(op: OperatingPoint, model: FrictionModel) -> np.ndarray:
     """Each wheel's Fx [N] (4,) from its dynamics, eq 4 solved for it: (T_d - T_b - I_w omega_dot) / R."""
     p = model.planar
-    return (op.drive_torque - op.brake_torque - p.wheel_inertia * op.wheel_accel) / p.radius
+    return wheel_longitudinal_force(op.drive_torque, op.brake_torque, op.wheel_accel, p.wheel_inertia, p.radius)

@@ -43,7 +43,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from controllers.common.jacobian import central_difference
 from controllers.common.magic_formula import MagicFormula
 from controllers.common.planar import (PlanarParams, lateral_acceleration, longitudinal_acceleration,
-                                       wheel_loads)
+                                       resisting_torque, wheel_loads, wheel_longitudinal_force)
 from controllers.common.wheel import cg_speed_from_wheels
 from controllers.estimators.state.estimation_model import (BETA, CF, CR, MODEL_NAMES, N_MEASUREMENT, N_STATE,
                                                            STATE_SCALE, EstimationModel, measurement,
@@ -164,11 +164,11 @@ class EkfTyreForces:
 
     def _longitudinal_forces(self, sensors, ax: float, ay: float) -> np.ndarray:
         """Per-wheel Fx [N] from I_w omega_dot = T - k_brk p - r_l Fx - M_rr (open loop)."""
-        spin = np.sign(sensors.wheel_speed)
-        torque = sensors.motor_torque - self._brake * np.maximum(sensors.brake_pressure, 0.0) * spin
-        if self.options.rolling_resistance:
-            torque = torque - self._tyre.rolling_resistance_torque(wheel_loads(ax, ay, self._planar)) * spin
-        return (torque - self._planar.wheel_inertia * sensors.wheel_accel) / self._wheel_radius
+        rolling = (self._tyre.rolling_resistance_torque(wheel_loads(ax, ay, self._planar))
+                   if self.options.rolling_resistance else 0.0)
+        resisting = resisting_torque(self._brake, sensors.brake_pressure, rolling, sensors.wheel_speed)
+        return wheel_longitudinal_force(sensors.motor_torque, resisting, sensors.wheel_accel,
+                                        self._planar.wheel_inertia, self._wheel_radius)
 
     def update(self, t, sensors, inputs, last_command):
         o, kf, p = self.options, self._kf, self._planar
