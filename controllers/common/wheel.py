@@ -1,7 +1,8 @@
 """Wheel kinematics and slip on the ECU side: pure functions of arrays (4 wheels, fl fr rl rr).
 
 Body frame x forward, y left; ``wheel_xy`` (4, 2) wheel centres from the CG [m]; ``steer``
-(4,) road-wheel angles [rad]; speeds [m/s], angular speeds [rad/s].
+(4,) road-wheel angles [rad]; speeds [m/s], angular speeds [rad/s]. The body motion (vx, vy,
+yaw rate) may be arrays of shape (..., 1), a batch of states, for a (..., 4) result.
 """
 
 from __future__ import annotations

@@ -38,6 +38,7 @@ import numpy as np
 
 from controllers.common.magic_formula import MagicFormula, wheel_sides
 from controllers.common.planar import PlanarParams, body_forces, wheel_loads
+from controllers.common.wheel import wheel_ground_speed, wheel_lateral_speed
 from vehsim.ecu_api import Calibration
 
 R, PSI, BETA, X, Y, CF, CR = range(7)   # state slots
@@ -133,12 +134,10 @@ def planar_forces(x: np.ndarray, u: np.ndarray, p: PlanarTrackParams):
     """(Fy_front, Fy_rear, Fy, Mz): per-wheel slip angles and Magic Formula forces at the
     quasi-static loads, the stiffnesses as slip scale factors (module docstring)."""
     v = u[SPEED]
-    vx, vy, r = max(v, MIN_SPEED), v * x[..., BETA, None], x[..., R, None]
+    vx, vy, r = max(v, MIN_SPEED), v * x[..., BETA, None], x[..., R, None]      # (..., 1): per state
     steer = _steer(u[DELTA])
-    wx, wy = p.wheel_xy[:, 0], p.wheel_xy[:, 1]
-    c, s = np.cos(steer), np.sin(steer)
-    along = (vx - r * wy) * c + (vy + r * wx) * s            # controllers.common.wheel, over a batch
-    across = -(vx - r * wy) * s + (vy + r * wx) * c
+    along = wheel_ground_speed(vx, vy, r, steer, p.wheel_xy)
+    across = wheel_lateral_speed(vx, vy, r, steer, p.wheel_xy)
     # The angle of the wheel heading past its velocity (+ gives +Fy, as the single track's);
     # the ISO-W slip angle the Magic Formula takes is its negative.
     alpha = -np.arctan2(across, along)
@@ -194,8 +193,6 @@ def measurement(x: np.ndarray, u: np.ndarray, model: EstimationModel) -> np.ndar
     lateral acceleration Fy / m [m/s^2]."""
     p = model.params
     v, r = u[SPEED], x[..., R, None]
-    steer = _steer(u[DELTA])
-    wx, wy = p.wheel_xy[:, 0], p.wheel_xy[:, 1]
-    speeds = (v - r * wy) * np.cos(steer) + (v * x[..., BETA, None] + r * wx) * np.sin(steer)
+    speeds = wheel_ground_speed(v, v * x[..., BETA, None], r, _steer(u[DELTA]), p.wheel_xy)
     _, _, fy, _ = model.forces(x, u, p)
     return np.concatenate([speeds, r, (fy / p.m)[..., None]], axis=-1)
