@@ -35,6 +35,7 @@ import numpy as np
 import vehsim
 from vehsim.output import markdown_table
 from vehsim.paths import MODELS_DIR, SCENARIOS_DIR
+from vehsim.tyre.tir_write import write_tir
 
 STACK = "friction_estimation"
 ESTIMATORS = ("ukf", "aukf", "imm")
@@ -146,10 +147,8 @@ def table(rows: list[dict]) -> str:
 
 def robustness(out: Path, seeds: int) -> list[dict]:
     """The mu-step case with the ECU's tyre 10 % stiffer, its mass +10 % and the IMU biases doubled."""
-    tir = (MODELS_DIR / "tyres" / "ev_225_55R17.tir").read_text()
-    stiff = out / "ecu_tyre_stiffer_10pct.tir"
-    out.mkdir(parents=True, exist_ok=True)
-    stiff.write_text(_scaled(tir, {"LKX": 1.1, "LKY": 1.1}))
+    stiff = write_tir(MODELS_DIR / "tyres" / "ev_225_55R17.tir", {"LKX": 1.1, "LKY": 1.1},
+                      out / "ecu_tyre_stiffer_10pct.tir")
     variants = (("nominal", {}), ("ECU tyre stiffness +10 %", {"ecu.tyre": str(stiff)}),
                 ("ECU mass +10 %", {"ecu.mass_scale": 1.1}),
                 ("IMU biases doubled", {"sensors.accel.bias": 0.04, "sensors.gyro.bias": 0.002}))
@@ -158,14 +157,6 @@ def robustness(out: Path, seeds: int) -> list[dict]:
         for r in run_all(out, [(label, "friction_estimation_mu_step")], seeds, ov, tag="robust_"):
             rows.append(r)
     return rows
-
-
-def _scaled(tir: str, scales: dict) -> str:
-    lines = []
-    for line in tir.splitlines():
-        key = line.split("=")[0].strip()
-        lines.append(f"{key:<25}= {scales[key]}" if key in scales and "=" in line else line)
-    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:

@@ -52,6 +52,7 @@ from vehsim.channels import WHEEL_SUFFIXES
 from vehsim.output import markdown_table
 from vehsim.paths import MODELS_DIR, SCENARIOS_DIR
 from vehsim.reference.tyre_forces import tyre_force_errors
+from vehsim.tyre.tir_write import write_tir
 
 STACK = "tyre_forces_variants"
 ESTIMATORS = ("ekf", "seed_q", "fixed", "no_ay", "planar")
@@ -76,12 +77,7 @@ def cases(soft_tyre: Path) -> tuple[tuple[str, str, dict, bool], ...]:
 
 def soft_tyre_file(out: Path) -> Path:
     """A copy of evoque_ev's tyre with LKY = 0.8 (20 % less cornering stiffness)."""
-    lines = []
-    for line in (MODELS_DIR / "tyres" / "suv_235_55R19.tir").read_text().splitlines():
-        lines.append(f"{'LKY':<25}= 0.8" if line.split("=")[0].strip() == "LKY" and "=" in line else line)
-    path = out / "ecu_tyre_lky_0p8.tir"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return write_tir(MODELS_DIR / "tyres" / "suv_235_55R19.tir", {"LKY": 0.8}, out / "ecu_tyre_lky_0p8.tir")
 
 
 def run_case(out: Path, k: int, label: str, name: str, overrides: dict, seed: int) -> dict:

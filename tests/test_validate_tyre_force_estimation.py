@@ -40,6 +40,7 @@ from vehsim.calibration import MagicFormulaTyre, calibration_of, load_vehicle, r
 from vehsim.channels import WHEEL_SUFFIXES
 from vehsim.ecu_api import NO_INPUTS, PluginContext
 from vehsim.reference.tyre_forces import tyre_force_errors
+from vehsim.tyre.tir_write import write_tir
 
 TUNED = {"q_yaw_rate": 1e-4, "stiffness_walk": 0.2}       # scenarios/stacks/tyre_forces.toml
 DLC = {"beta_rms_deg": 0.6, "fy_nrmse": 0.05, "fx_rear_nrmse": 0.15}
@@ -82,10 +83,7 @@ def _calibration(tmp_path=None):
     vehicle = load_vehicle("evoque_ev")
     tir = resolve_tyre(vehicle.wheel.tyre, vehicle.source)
     if tmp_path is not None:            # the ECU's tyre 20 % soft in cornering
-        lines = [f"{'LKY':<25}= 0.8" if ln.split("=")[0].strip() == "LKY" and "=" in ln else ln
-                 for ln in tir.read_text().splitlines()]
-        tir = tmp_path / "soft.tir"
-        tir.write_text("\n".join(lines) + "\n")
+        tir = write_tir(tir, {"LKY": 0.8}, tmp_path / "soft.tir")
     return calibration_of(vehicle, MagicFormulaTyre.from_tir(tir))
 
 
