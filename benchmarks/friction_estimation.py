@@ -13,9 +13,8 @@ import argparse
 import json
 import sys
 
-import numpy as np
-
 import vehsim
+from vehsim.bench import update_cost
 from vehsim.paths import SCENARIOS_DIR
 
 
@@ -34,12 +33,7 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     res, _ = _timed("friction_estimation_mu_step", None, repeats=1)
-    per_update = {}
-    for pid in ("kalman", "slip", "ukf", "aukf", "imm"):
-        us = res[f"ecu.{pid}.compute_us"]
-        fresh = np.r_[True, np.diff(us) != 0] & np.isfinite(us)
-        per_update[pid] = {"mean_us": round(float(np.mean(us[fresh])), 1),
-                           "median_us": round(float(np.median(us[fresh])), 1)}
+    per_update = {pid: update_cost(res, pid) for pid in ("kalman", "slip", "ukf", "aukf", "imm")}
     rtf = {}
     for label, stack in (("passthrough", None), ("speed estimation stack", "speed_estimation"),
                          ("IMM-AUKF on the chain", "friction_imm")):

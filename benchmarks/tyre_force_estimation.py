@@ -160,14 +160,11 @@ def coupling(evaluations: int, once_evaluations: int) -> dict:
 
 def ekf_costs() -> dict:
     import vehsim
+    from vehsim.bench import update_cost
     from vehsim.paths import SCENARIOS_DIR
     res = vehsim.run(vehsim.load_scenario(SCENARIOS_DIR / "evoque_daily_driving.toml", stack="tyre_forces_variants",
                                           duration=20.0, **{"output.rrd": False}))
-    out = {}
-    for pid in ("ekf", "planar"):
-        us = res[f"ecu.{pid}.compute_us"]
-        fresh = np.r_[True, np.diff(us) != 0] & np.isfinite(us)
-        out[pid] = {"mean_us": round(float(np.mean(us[fresh])), 1), "median_us": round(float(np.median(us[fresh])), 1)}
+    out = {pid: update_cost(res, pid) for pid in ("ekf", "planar")}
     from vehsim.config import load_toml
     from vehsim.scenario import scenario_from_dict
     rtf = {}

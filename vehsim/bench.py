@@ -112,19 +112,24 @@ def bench(scenario_path: Path, duration: float = 20.0, steps: int = 20000, round
     }
 
 
+def update_cost(res, pid: str) -> dict:
+    """ECU plug-in ``pid``'s compute time per update in run ``res`` [us]: the median over its
+    updates (the recorded ``ecu.<pid>.compute_us`` is held between them: one sample per change)
+    and the mean of the run's own count, and its rate [Hz]."""
+    us = res[f"ecu.{pid}.compute_us"]
+    first = np.flatnonzero(np.r_[True, np.diff(us) != 0] & np.isfinite(us))
+    return {"median_us": round(float(np.median(us[first])), 1),
+            "mean_us": round(res.ecu_timing[pid]["compute_us_mean"], 1),
+            "rate_hz": res.ecu_timing[pid]["rate_hz"]}
+
+
 def ecu_bench(scenario_path: Path, duration: float | None = None, calls: int = 300) -> dict:
     """Per-update compute time of each ECU plug-in in a run of ``scenario_path`` [us], the
     run's real-time factor, and the fuzzy inference cost per call, live against tabulated."""
     sc = load_scenario(scenario_path, **{"output.rrd": False, **({"duration": duration} if duration else {})})
     run(sc)                              # warm: kernels, rule surfaces, imports
     res = run(sc)
-    per_update = {}
-    for pid in res.ecu_timing:
-        us = res[f"ecu.{pid}.compute_us"]
-        first = np.flatnonzero(np.r_[True, np.diff(us) != 0] & np.isfinite(us))
-        per_update[pid] = {"median_us": round(float(np.median(us[first])), 1),
-                           "mean_us": round(res.ecu_timing[pid]["compute_us_mean"], 1),
-                           "rate_hz": res.ecu_timing[pid]["rate_hz"]}
+    per_update = {pid: update_cost(res, pid) for pid in res.ecu_timing}
     design = designs(FuzzySpeedOptions())[0]
     fs, surface = simpful_system(design), RuleSurface(design)
     xs = np.linspace(0.0, 0.08, calls)
