@@ -48,7 +48,7 @@ from controllers.estimators.state.estimation_model import (CF, CR, N_STATE, STAT
                                                            EstimationModel, transition)
 
 DT = 0.01
-INPUT = np.array([0.02, 20.0, 0.3, 1.5])   # delta [rad], v [m/s], ax, ay [m/s^2]
+INPUT = np.array([0.02, 20.0, 0.3, 1.5, 0.0, 0.0, 1.0])   # delta [rad], v [m/s], ax, ay [m/s^2], delta_r, mz_x [N m], mu
 
 
 def evoque_model() -> EstimationModel:

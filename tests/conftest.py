@@ -13,8 +13,9 @@ SCENARIOS = REPO / "scenarios"
 
 
 def plugin_context(vehicle: str = "seed000_ev", period: float = 0.01, seed: int = 0, track=None,
-                   plugin_id: str = "test"):
-    """A PluginContext calibrated with a bundled vehicle and its own tyre (for unit tests)."""
+                   plugin_id: str = "test", road_mu: float | None = None):
+    """A PluginContext calibrated with a bundled vehicle and its own tyre (for unit tests);
+    ``road_mu``: the road friction the ECU is told (``[ecu] road_mu``)."""
     from vehsim.calibration import calibration_of
     from vehsim.ecu_api import PluginContext
     from vehsim.paths import resolve_tyre
@@ -22,7 +23,7 @@ def plugin_context(vehicle: str = "seed000_ev", period: float = 0.01, seed: int 
     from vehsim.vehicle import load_vehicle
 
     veh = load_vehicle(vehicle)
-    cal = calibration_of(veh, MagicFormulaTyre.from_tir(resolve_tyre(veh.wheel.tyre)))
+    cal = calibration_of(veh, MagicFormulaTyre.from_tir(resolve_tyre(veh.wheel.tyre)), road_mu=road_mu)
     return PluginContext(cal, period, seed, track, plugin_id)
 
 

@@ -49,7 +49,7 @@ def test_single_track_jacobian_is_the_bicycle_state_matrix(v, trails):
     a_beta = t @ a_vy @ np.linalg.inv(t)
     x = np.zeros(7)
     x[CF], x[CR] = cf, cr
-    jac = central_difference(derivatives, x, np.array([0.0, v, 0.0, 0.0]), model, scale=STATE_SCALE)
+    jac = central_difference(derivatives, x, np.array([0.0, v, 0.0, 0.0, 0.0, 0.0, 1.0]), model, scale=STATE_SCALE)
     got = jac[np.ix_([BETA, R], [BETA, R])]
     assert np.allclose(got, a_beta, rtol=1e-7, atol=1e-9)
 
@@ -58,7 +58,7 @@ def test_single_track_jacobian_is_the_bicycle_state_matrix(v, trails):
 def test_batched_equals_column_by_column(f):
     model = _model()
     x = np.array([0.2, 0.3, 0.02, 5.0, -2.0, 1.7e5, 2.2e5])
-    u = np.array([0.03, 18.0, 0.5, 2.0])
+    u = np.array([0.03, 18.0, 0.5, 2.0, 0.0, 0.0, 1.0])
     args = (u, model, 0.01) if f is transition else (u, model)
     one = central_difference(f, x, *args, scale=STATE_SCALE)
     batch, value = central_difference(f, x, *args, scale=STATE_SCALE, batched=True, with_value=True)

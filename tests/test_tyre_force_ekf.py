@@ -45,7 +45,7 @@ def _truth(cal, seconds=30.0, scale=0.85):
     for k in range(int(seconds / DT)):
         t = k * DT
         delta = math.radians(1.5) * math.sin(2 * math.pi * 0.4 * t) + math.radians(0.5) * math.sin(2 * math.pi * 1.1 * t)
-        u = np.array([delta, SPEED, 0.0, 0.0])
+        u = np.array([delta, SPEED, 0.0, 0.0, 0.0, 0.0, 1.0])
         x = transition(x, u, model, DT)
         z = measurement(x, u, model)
         ay, ax = z[5], -x[0] * SPEED * x[BETA]          # constant speed: ax = -r vy

@@ -50,6 +50,19 @@ def test_combined_slip_forces_match_the_plant(name):
     assert np.max(np.abs(fy - fy_ref)) <= TOL * np.max(np.abs(fy_ref))
 
 
+@pytest.mark.parametrize("name", TYRES)
+def test_lateral_force_at_zero_slip_matches_the_plant(name):
+    """LoadPoint.lateral (the pure-slip Fy, used where kappa = 0) against the plant's MF at
+    kappa = 0 on a road of friction 0.6, to the same 1e-9; the mirrored side equals forces'."""
+    tyre = MagicFormulaTyre.from_tir(MODELS_DIR / "tyres" / name)
+    fz, _, alpha = _grid(tyre)
+    mu = 0.6
+    _, fy_ref = _plant(tyre, fz, np.zeros(fz.size), alpha, mu_scale=mu)
+    point = _ecu(tyre).at_load(fz)
+    assert np.max(np.abs(point.lateral(alpha, mu) - fy_ref)) <= TOL * np.max(np.abs(fy_ref))
+    np.testing.assert_array_equal(point.lateral(alpha, mu, -1.0), point.forces(0.0, alpha, mu, -1.0)[1])
+
+
 def test_friction_scales_like_the_plant_and_sets_the_peak():
     """mu / mu_test scales LMUX and LMUY as the plant's road friction does; the pure-slip peak
     is mu_x Fz (4.E12)."""

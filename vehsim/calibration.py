@@ -6,6 +6,7 @@ A scenario's ``[ecu]`` table says what the ECU was calibrated with::
     vehicle = "seed000_ev"     # default: the scenario's vehicle file, as shipped
     tyre = "ev_225_55R17"      # default: the tyre the ECU's vehicle file names
     mass_scale = 1.15          # the ECU believes the car 15 % heavier (payload on the body)
+    road_mu = 0.5              # the ECU is told the road friction (an oracle; default: not told)
     [ecu.vehicle_set]          # the ECU's own overrides of its vehicle file
     mass.cg_height = 0.6
 
@@ -44,6 +45,9 @@ class EcuTable:
     mass_scale: float = param(1.0, lo=0.5, hi=2.0,
                               doc="ECU mass = mass_scale x its vehicle file's; the difference is "
                                   "payload on the body (sprung mass and body inertias scale with it)")
+    road_mu: float | None = param(None, lo=0.05, hi=1.5,
+                                  doc="the road friction the ECU is told (an oracle, for studies that separate "
+                                      "friction estimation from control); plug-ins with an unbound mu input use it")
 
 
 def scaled_mass(vehicle: VehicleSpec, scale: float) -> VehicleSpec:
@@ -94,10 +98,12 @@ def tyre_data(tyre: MagicFormulaTyre, vehicle: VehicleSpec) -> TyreData:
                     pneumatic_trail=_frozen(pneumatic_trail(tyre, loads)))
 
 
-def calibration_of(vehicle: VehicleSpec, tyre: MagicFormulaTyre, sources: dict | None = None) -> Calibration:
+def calibration_of(vehicle: VehicleSpec, tyre: MagicFormulaTyre, sources: dict | None = None,
+                   road_mu: float | None = None) -> Calibration:
     """Calibration data of ``vehicle`` on ``tyre`` as given (a driver gets the scenario's)."""
     return Calibration(vehicle=vehicle, tyre=tyre_data(tyre, vehicle),
-                       sources=sources or {"vehicle": vehicle.source, "tyre": str(tyre.source)})
+                       sources=sources or {"vehicle": vehicle.source, "tyre": str(tyre.source)},
+                       road_mu=road_mu)
 
 
 def load_calibration(table: EcuTable, scenario_vehicle: str, source, *, relative=lambda p: p) -> Calibration:
@@ -121,4 +127,6 @@ def load_calibration(table: EcuTable, scenario_vehicle: str, source, *, relative
         sources["vehicle_set"] = repr(table.vehicle_set)
     if table.mass_scale != 1.0:
         sources["mass_scale"] = f"{table.mass_scale:g}"
-    return calibration_of(vehicle, tyre, sources)
+    if table.road_mu is not None:
+        sources["road_mu"] = f"{table.road_mu:g}"
+    return calibration_of(vehicle, tyre, sources, table.road_mu)

@@ -34,13 +34,14 @@ class YawRateRef(NamedTuple):
 
 
 def front_steer(scenario, ch: dict[str, np.ndarray]) -> np.ndarray | None:
-    """Front road-wheel angle delta_f [rad]: ``cmd.steer_front``, else the driver's steering-wheel
-    angle over the steering ratio; None when neither was recorded."""
-    delta = ch.get("cmd.steer_front")
+    """The driver's front road-wheel angle delta_f [rad]: the steering-wheel angle over the
+    steering ratio, else ``cmd.steer_front`` (a replayed command); None when neither was
+    recorded. The driver's, not the command's: a controller that adds front steer (AFS, the
+    three-step's eq 42) must not move the reference it is judged against."""
     swa = ch.get("driver.steering_wheel_angle")
-    if delta is None and swa is not None:
-        delta = swa / scenario.vehicle.steering.ratio
-    return delta
+    if swa is not None:
+        return swa / scenario.vehicle.steering.ratio
+    return ch.get("cmd.steer_front")
 
 
 def start_mu(scenario, ch: dict[str, np.ndarray]) -> float:

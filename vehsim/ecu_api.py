@@ -255,11 +255,25 @@ class TyreData:
 class Calibration:
     """What the ECU was calibrated with: its vehicle and tyre data (``[ecu]`` of a scenario;
     by default the plant's files as shipped, without the scenario's ``vehicle_set``), and
-    where they came from (``sources``: human-readable, for metrics.json)."""
+    where they came from (``sources``: human-readable, for metrics.json). ``road_mu``: the
+    road friction the ECU was told (``[ecu] road_mu``, an oracle for studies that separate
+    estimation from control), None when it was not told; :meth:`friction` is the one rule
+    plug-ins follow."""
 
     vehicle: VehicleSpec
     tyre: TyreData
     sources: Mapping[str, str] = field(default_factory=dict)
+    road_mu: float | None = None
+
+    def friction(self, estimate=None) -> np.ndarray:
+        """The road friction under each wheel (4,) [-] a plug-in should use: its bound
+        estimate when that is finite, else the calibration's ``road_mu``, else 1.0 (the
+        tyre file's own friction, mu / mu_test = 1)."""
+        if estimate is not None:
+            mu = np.asarray(estimate, dtype=float)
+            if np.all(np.isfinite(mu)):
+                return np.broadcast_to(mu, (4,)).copy()
+        return np.full(4, 1.0 if self.road_mu is None else self.road_mu)
 
     @property
     def wheel_xy(self) -> np.ndarray:

@@ -133,14 +133,7 @@ class LoadPoint:
         kappa_x = kappa + self.shx                                                  # (4.E10)
         ex = np.minimum(self.ex0 * (1.0 - p["PEX4"] * np.sign(kappa_x)), 1.0)       # (4.E14)
         fx0 = dx * np.sin(_shape(bx, cx, ex, kappa_x)) + self.svx_per_mu * mu       # (4.E9)
-        # pure lateral (4.E19-4.E30), gamma = 0
-        alpha_y = alpha + self.shy                                                  # (4.E20)
-        cy = p["PCY1"] * p["LCY"]                                                   # (4.E21)
-        muy = self.muy_per_mu * mu
-        dy = muy * self.fz                                                          # (4.E22)
-        ey = np.minimum(self.ey0 * (1.0 - p["PEY3"] * np.where(alpha_y < 0.0, -1.0, 1.0)), 1.0)  # (4.E24)
-        by = self.kya / (cy * dy + EPS * np.where(dy < 0.0, -1.0, 1.0))             # (4.E26)
-        fy0 = dy * np.sin(_shape(by, cy, ey, alpha_y)) + self.svy_per_mu * mu       # (4.E19)
+        fy0, muy = self._pure_lateral(alpha, mu)
         # combined (4.E50-4.E67)
         bxa = p["RBX1"] * np.cos(np.arctan(p["RBX2"] * kappa)) * p["LXAL"]          # (4.E54)
         gxa = _weight(bxa, p["RCX1"], self.exa, alpha, p["RHX1"])                   # (4.E51-4.E53)
@@ -149,6 +142,23 @@ class LoadPoint:
         dvyk = muy * self.fz * (p["RVY1"] + p["RVY2"] * self.dfz) * np.cos(np.arctan(p["RVY4"] * alpha))  # (4.E67)
         svyk = dvyk * np.sin(p["RVY5"] * np.arctan(p["RVY6"] * kappa)) * p["LVYKA"]  # (4.E66)
         return gxa * fx0, side * (gyk * fy0 + svyk)                                 # (4.E50, 4.E58)
+
+    def lateral(self, alpha, mu, side=1.0) -> np.ndarray:
+        """Fy [N] at zero longitudinal slip: :meth:`forces`' Fy at kappa = 0 (there G_yk = 1
+        and S_Vyk = 0, so the pure-slip force is the combined one), at half its cost."""
+        return side * self._pure_lateral(side * np.asarray(alpha, float), np.asarray(mu, float))[0]
+
+    def _pure_lateral(self, alpha, mu):
+        """Pure lateral force Fy0 [N] (4.E19-4.E30, gamma = 0) at the ISO slip angle ``alpha``
+        already mirrored by ``side``, and the friction coefficient mu_y [-]."""
+        p = self.p
+        alpha_y = alpha + self.shy                                                  # (4.E20)
+        cy = p["PCY1"] * p["LCY"]                                                   # (4.E21)
+        muy = self.muy_per_mu * mu
+        dy = muy * self.fz                                                          # (4.E22)
+        ey = np.minimum(self.ey0 * (1.0 - p["PEY3"] * np.where(alpha_y < 0.0, -1.0, 1.0)), 1.0)  # (4.E24)
+        by = self.kya / (cy * dy + EPS * np.where(dy < 0.0, -1.0, 1.0))             # (4.E26)
+        return dy * np.sin(_shape(by, cy, ey, alpha_y)) + self.svy_per_mu * mu, muy  # (4.E19)
 
 
 def wheel_sides(tyre_side: str) -> np.ndarray:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import bisect
+
 import numpy as np
 
 
@@ -109,5 +111,31 @@ class PhasePlaneTable:
         a, b1, b2 = self.lookup(vx, delta, mu)
         return band_excess(a, b1, b2, beta, beta_dot)
 
+    def band(self, vx: float, delta: float, mu: float) -> tuple[float, float, float]:
+        """(A, B1, B2) at one point, as :meth:`lookup` gives it, in a few microseconds (the
+        controller's online lookup: scalars, no temporary arrays)."""
+        stacked = self.__dict__.get("_stacked")
+        if stacked is None:     # (nx, nd, nm, 3), built on the first call (frozen dataclass)
+            stacked = np.stack([np.asarray(t, float) for t in (self.slope, self.lower, self.upper)], axis=-1)
+            object.__setattr__(self, "_stacked", stacked)
+            object.__setattr__(self, "_grids", tuple(list(map(float, g)) for g in (self.vx, self.delta, self.mu)))
+        cells = [_cell(g, float(v)) for g, v in zip(self._grids, (vx, delta, mu))]
+        (i0, i1, wi), (j0, j1, wj), (k0, k1, wk) = cells
+        lo = stacked[i0, j0, k0] * (1 - wk) + stacked[i0, j0, k1] * wk
+        lo2 = stacked[i0, j1, k0] * (1 - wk) + stacked[i0, j1, k1] * wk
+        hi = stacked[i1, j0, k0] * (1 - wk) + stacked[i1, j0, k1] * wk
+        hi2 = stacked[i1, j1, k0] * (1 - wk) + stacked[i1, j1, k1] * wk
+        out = (lo * (1 - wj) + lo2 * wj) * (1 - wi) + (hi * (1 - wj) + hi2 * wj) * wi
+        return float(out[0]), float(out[1]), float(out[2])
+
     def contains(self, beta, beta_dot, vx, delta, mu):
         return self.excess(beta, beta_dot, vx, delta, mu) <= 0.0
+
+
+def _cell(grid: list[float], v: float) -> tuple[int, int, float]:
+    """The grid cell (i, i + 1) around ``v`` (clamped to the grid) and the weight of i + 1."""
+    if len(grid) == 1:
+        return 0, 0, 0.0
+    v = min(max(v, grid[0]), grid[-1])
+    i = min(max(bisect.bisect_right(grid, v) - 1, 0), len(grid) - 2)
+    return i, i + 1, (v - grid[i]) / (grid[i + 1] - grid[i])

@@ -106,7 +106,9 @@ class EkfTyreForces:
     """Joint state / cornering-stiffness EKF (seed 004), Jacobians from the model."""
 
     Options = EkfTyreForceOptions
-    INPUTS = (Input("vx", "m/s", "CG forward speed estimate (default: integrated from the IMU)", optional=True),)
+    INPUTS = (Input("vx", "m/s", "CG forward speed estimate (default: integrated from the IMU)", optional=True),
+              Input("mu", "-", "road friction under each wheel, for the planar model's tyres (default: the "
+                               "calibration's, Calibration.friction)", per_wheel=True, optional=True))
     OUTPUTS = (Signal("beta", "rad", "sideslip at the CG"),
                Signal("vy", "m/s", "CG lateral velocity vx tan(beta), for consumers such as the friction estimators"),
                Signal("fy_front", "N", "front axle lateral force (tyre axes)"),
@@ -132,6 +134,7 @@ class EkfTyreForces:
         self._wheel_radius = cal.vehicle.wheel.rolling_radius
         self._brake = np.asarray(cal.vehicle.brake.gains, float)
         self._dt = ctx.period
+        self._friction = cal.friction
         c = np.asarray(cal.tyre.cornering_stiffness, float)
         self._nominal = np.array([c[0] + c[1], c[2] + c[3]])
         per_step = ctx.period / SEED_PERIOD
@@ -176,7 +179,11 @@ class EkfTyreForces:
         ay = lateral_acceleration(sensors.ay, p.roll_gradient)
         beta = float(kf.x[BETA, 0])
         vx = self._forward_speed(sensors, inputs, ax, beta)
-        u = np.array([float(np.mean(sensors.steer[:2])), vx / max(math.cos(beta), 0.5), ax, ay])
+        fx = self._longitudinal_forces(sensors, ax, ay)
+        # the yaw moment of the longitudinal forces (torque vectoring), small steer angles
+        u = np.array([float(np.mean(sensors.steer[:2])), vx / max(math.cos(beta), 0.5), ax, ay,
+                      float(np.mean(sensors.steer[2:])), -float(self._planar.wheel_xy[:, 1] @ fx),
+                      float(np.mean(self._friction(inputs.get("mu"))))])
         kf.predict_model(u, self._model, self._dt)
         if vx >= o.min_speed:
             z = np.r_[sensors.wheel_speed * p.radius, sensors.yaw_rate, ay][self._rows]
@@ -187,7 +194,7 @@ class EkfTyreForces:
         fyf, fyr, _, _ = self._model.forces(x, u, self._model.params)
         sd = np.sqrt(np.maximum(np.diag(kf.P), 0.0))
         return {"beta": float(x[BETA]), "vy": vx * math.tan(float(x[BETA])), "fy_front": float(fyf), "fy_rear": float(fyr),
-                "fx": self._longitudinal_forces(sensors, ax, ay),
+                "fx": fx,
                 "beta_sigma": float(sd[BETA]), "c_front": float(x[CF]), "c_rear": float(x[CR]),
                 "c_front_sigma": float(sd[CF]), "c_rear_sigma": float(sd[CR]), "vx": vx}
 

@@ -5,12 +5,16 @@ State x (seed 004 eq 1, the two cornering stiffnesses appended as random-walk pa
     [r, psi, beta, x_cog, y_cog, c_front, c_rear]
     yaw rate [rad/s], yaw [rad], sideslip at the CG [rad], CG position in the world [m], axle
     cornering stiffnesses [N/rad] (positive, two tyres each)
-Input u = [delta, v, ax, ay]: front road-wheel angle [rad], absolute speed [m/s], measured
-longitudinal and lateral acceleration [m/s^2] (the planar model's load transfer only).
+Input u = [delta, v, ax, ay, delta_r, mz_x, mu]: front road-wheel angle [rad], absolute
+speed [m/s], measured longitudinal and lateral acceleration [m/s^2] (the planar model's load
+transfer only), rear road-wheel angle [rad] (0 without 4WS), the yaw moment of the
+longitudinal tyre forces [N m] (torque vectoring: -sum y_i Fx_i; 0 for the seed's car, whose
+rear-wheel drive makes none) and the road friction [-] (the planar model's tyres only). A yaw
+controller's rear steer and torque vectoring would otherwise be read as sideslip.
 
 Both models share the body dynamics (small angles, vx ~ v, vy = v beta, as the seed says):
 
-    m v (dbeta/dt + r) = Fy,   Iz dr/dt = Mz,   dpsi/dt = r,
+    m v (dbeta/dt + r) = Fy,   Iz dr/dt = Mz + mz_x,   dpsi/dt = r,
     dx/dt = v cos(psi + beta),   dy/dt = v sin(psi + beta),   dc/dt = 0 (zero-order hold)
 
 and the measurement model h(x, u) = [four wheel speeds [m/s], r, Fy / m]: each wheel centre's
@@ -19,7 +23,7 @@ rate and the lateral acceleration the IMU also measures ("which also serve as me
 data", seed 004 IV-A). They differ in how Fy and Mz come from the slip angles:
 
 * ``single_track`` (seed 004 III): one slip angle per axle from vx, vy, steer and yaw rate
-  (alteration i), alpha_f = delta - (vy + lf r)/vx, alpha_r = -(vy - lr r)/vx, linear tyres
+  (alteration i), alpha_f = delta - (vy + lf r)/vx, alpha_r = delta_r - (vy - lr r)/vx, linear tyres
   Fy_axle = c alpha, Fy = Fy_f + Fy_r, Mz = lf Fy_f - lr Fy_r.
 * ``planar`` (seed 000 eqs 1-5): a slip angle per wheel on the track, quasi-static loads
   from the measured ax, ay (eq 5), the ECU's Magic Formula at those loads with the slip
@@ -43,7 +47,8 @@ from vehsim.ecu_api import Calibration
 
 R, PSI, BETA, X, Y, CF, CR = range(7)   # state slots
 N_STATE = 7
-DELTA, SPEED, AX, AY = range(4)         # input slots
+DELTA, SPEED, AX, AY, DELTA_R, MZ_X, MU = range(7)   # input slots
+N_INPUT = 7
 N_MEASUREMENT = 6                        # four wheel speeds, yaw rate, lateral acceleration
 # Typical magnitudes of the state: the finite-difference steps scale with them.
 STATE_SCALE = np.array([0.1, 0.1, 0.01, 1.0, 1.0, 1e4, 1e4])
@@ -81,21 +86,31 @@ class SingleTrackParams:
 @dataclass(frozen=True, eq=False)
 class PlanarTrackParams:
     """The planar model: the vehicle (:class:`PlanarParams`), the ECU's tyre, the axle
-    stiffnesses the tyre has at the static loads [N/rad] (2,), each wheel's side of the tyre
-    file (4,) and the road friction it assumes [-]."""
+    stiffnesses the tyre has at the static loads [N/rad] (2,) and each wheel's side of the tyre
+    file (4,). The tyre's coefficients at the last loads are kept (:meth:`at_loads`): the
+    loads depend on the input alone, and a filter update evaluates the model at one input
+    for many states."""
 
     planar: PlanarParams
     tyre: MagicFormula
     nominal_stiffness: np.ndarray
     side: np.ndarray
-    mu: float = 1.0
 
     @classmethod
-    def from_calibration(cls, cal: Calibration, mu: float = 1.0) -> PlanarTrackParams:
+    def from_calibration(cls, cal: Calibration) -> PlanarTrackParams:
         c = np.asarray(cal.tyre.cornering_stiffness, float)
         tyre = MagicFormula.from_params(cal.tyre.params, cal.vehicle.wheel.mu_test)
         return cls(PlanarParams.from_calibration(cal), tyre, np.array([c[0] + c[1], c[2] + c[3]]),
-                   wheel_sides(cal.tyre.side), mu)
+                   wheel_sides(cal.tyre.side))
+
+    def at_loads(self, ax: float, ay: float):
+        """The tyre at the eq 5 loads of (ax, ay) [m/s^2] (a LoadPoint), from the last call's
+        when the accelerations are the same."""
+        last = self.__dict__.get("_last_loads")
+        if last is None or last[0] != ax or last[1] != ay:
+            last = (ax, ay, self.tyre.at_load(wheel_loads(ax, ay, self.planar)))
+            self.__dict__["_last_loads"] = last
+        return last[2]
 
     @property
     def m(self) -> float:
@@ -110,10 +125,9 @@ class PlanarTrackParams:
         return self.planar.wheel_xy
 
 
-def _steer(delta) -> np.ndarray:
-    """(..., 4) road-wheel angles: ``delta`` at the front, 0 at the rear."""
-    delta = np.asarray(delta, float)[..., None]
-    return np.concatenate([delta, delta, np.zeros_like(delta), np.zeros_like(delta)], axis=-1)
+def _steer(u) -> np.ndarray:
+    """(4,) road-wheel angles: the input's front angle at the front wheels, its rear at the rear."""
+    return np.array([u[DELTA], u[DELTA], u[DELTA_R], u[DELTA_R]], dtype=float)
 
 
 # Every function below takes states x (..., 7): a batch of states (the finite-difference
@@ -126,7 +140,7 @@ def single_track_forces(x: np.ndarray, u: np.ndarray, p: SingleTrackParams):
     vx = max(u[SPEED], MIN_SPEED)
     vy = u[SPEED] * x[..., BETA]
     fyf = x[..., CF] * (u[DELTA] - (vy + p.lf * x[..., R]) / vx)
-    fyr = -x[..., CR] * (vy - p.lr * x[..., R]) / vx
+    fyr = x[..., CR] * (u[DELTA_R] - (vy - p.lr * x[..., R]) / vx)
     return fyf, fyr, fyf + fyr, (p.lf - p.trail_front) * fyf - (p.lr + p.trail_rear) * fyr
 
 
@@ -135,14 +149,14 @@ def planar_forces(x: np.ndarray, u: np.ndarray, p: PlanarTrackParams):
     quasi-static loads, the stiffnesses as slip scale factors (module docstring)."""
     v = u[SPEED]
     vx, vy, r = max(v, MIN_SPEED), v * x[..., BETA, None], x[..., R, None]      # (..., 1): per state
-    steer = _steer(u[DELTA])
+    steer = _steer(u)
     along = wheel_ground_speed(vx, vy, r, steer, p.wheel_xy)
     across = wheel_lateral_speed(vx, vy, r, steer, p.wheel_xy)
     # The angle of the wheel heading past its velocity (+ gives +Fy, as the single track's);
     # the ISO-W slip angle the Magic Formula takes is its negative.
     alpha = -np.arctan2(across, along)
     scale = np.repeat(np.stack([x[..., CF], x[..., CR]], axis=-1) / p.nominal_stiffness, 2, axis=-1)
-    _, fy = p.tyre.forces(wheel_loads(u[AX], u[AY], p.planar), 0.0, -alpha * scale, p.mu, p.side)
+    fy = p.at_loads(float(u[AX]), float(u[AY])).lateral(-alpha * scale, u[MU], p.side)
     forces = body_forces(np.zeros_like(fy), fy, steer, p.planar)
     return fy[..., 0] + fy[..., 1], fy[..., 2] + fy[..., 3], forces[..., 1], forces[..., 2]
 
@@ -177,7 +191,7 @@ def derivatives(x: np.ndarray, u: np.ndarray, model: EstimationModel) -> np.ndar
     v = u[SPEED]
     r, heading = x[..., R], x[..., PSI] + x[..., BETA]
     zero = np.zeros_like(r)
-    return np.stack([mz / p.iz, r, fy / (p.m * max(v, MIN_SPEED)) - r, v * np.cos(heading), v * np.sin(heading),
+    return np.stack([(mz + u[MZ_X]) / p.iz, r, fy / (p.m * max(v, MIN_SPEED)) - r, v * np.cos(heading), v * np.sin(heading),
                      zero, zero], axis=-1)
 
 
@@ -193,6 +207,6 @@ def measurement(x: np.ndarray, u: np.ndarray, model: EstimationModel) -> np.ndar
     lateral acceleration Fy / m [m/s^2]."""
     p = model.params
     v, r = u[SPEED], x[..., R, None]
-    speeds = wheel_ground_speed(v, v * x[..., BETA, None], r, _steer(u[DELTA]), p.wheel_xy)
+    speeds = wheel_ground_speed(v, v * x[..., BETA, None], r, _steer(u), p.wheel_xy)
     _, _, fy, _ = model.forces(x, u, p)
     return np.concatenate([speeds, r, (fy / p.m)[..., None]], axis=-1)
