@@ -79,6 +79,30 @@ class BicycleModel:
         """Steady-state r / delta [1/s] at speed vx [m/s]."""
         return vx / (self.wheelbase + self.understeer_gradient * vx * vx)
 
+    def zero_sideslip_rear_steer_gain(self, vx):
+        """Seed 000 eq 38: K_vw(vx) = delta_r / delta_f [-] that makes the steady-state sideslip
+        of the two-degree-of-freedom model with rear steer (eqs 33-37) zero.
+
+        With beta = 0 the force and moment balances m vx r = Fyf + Fyr, (lf - t_f) Fyf =
+        (lr + t_r) Fyr give the axle forces; the slip angles delta_f - lf r / vx and
+        delta_r + lr r / vx then give
+
+            K_vw = (m vx^2 a / (L' C_r) - lr) / (lf + m vx^2 b / (L' C_f)),
+
+        a = lf - t_f, b = lr + t_r, L' = a + b (Abe, Vehicle Handling Dynamics, 2nd ed., 8.2):
+        -lr / lf (opposite phase) at standstill, 0 at :attr:`rear_steer_sign_change_speed`,
+        positive (same phase) above it. ``vx`` [m/s], a scalar or an array."""
+        a, b = self.lf - self.trail_front, self.lr + self.trail_rear
+        v2 = np.asarray(vx, float) ** 2
+        arm = a + b
+        return (self.mass * v2 * a / (arm * self.c_rear) - self.lr) / (self.lf + self.mass * v2 * b / (arm * self.c_front))
+
+    @property
+    def rear_steer_sign_change_speed(self) -> float:
+        """The speed [m/s] where K_vw changes sign: sqrt(lr L' C_r / (m a))."""
+        a, b = self.lf - self.trail_front, self.lr + self.trail_rear
+        return math.sqrt(self.lr * (a + b) * self.c_rear / (self.mass * a))
+
     def state_matrices(self, vx: float) -> tuple[np.ndarray, np.ndarray]:
         """A (2x2), B (2,) of d[vy, r]/dt = A [vy, r] + B delta."""
         m, iz, a, b, cf, cr = self.mass, self.yaw_inertia, self.lf, self.lr, self.c_front, self.c_rear

@@ -1,0 +1,1 @@
+"""Traction and slip controllers (ECU side)."""

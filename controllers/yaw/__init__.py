@@ -1,0 +1,1 @@
+"""Yaw-stability controllers (seeds 000, 001, 003): upper layers that produce a chassis demand."""
