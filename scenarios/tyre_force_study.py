@@ -23,8 +23,8 @@ Cases on evoque_ev (rear motors, equal torque):
 A consumer of the sideslip: the friction estimators of seed 000 (AUKF, IMM-AUKF) on
 seed000_ev's lateral cases (DLC 72 km/h on mu 0.8 and 0.5, split-mu DLC at 60 km/h), with the
 EKF's lateral velocity (scenarios/stacks/friction_with_ekf_sideslip.toml) and with their own
-complementary vy filter, in one run each: RMS error of vy and of mu per wheel. (No yaw
-controller exists yet to take the sideslip.)
+complementary vy filter, in one run each: RMS error of vy and of mu per wheel. (The yaw
+controllers' stacks, scenarios/stacks/yaw_*.toml, take the sideslip from the planar model.)
 
 Metrics (``vehsim.reference.tyre_forces``, from 5 s on in the daily runs, from 1 s in the
 DLC, whose first lane change starts at 2.5 s): sideslip RMS and max error [deg], per-axle Fy

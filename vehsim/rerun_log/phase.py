@@ -116,11 +116,12 @@ def log_phase_band(rec: rr.RecordingStream, entity: str, time_col: rr.TimeColumn
                      strict=True)
 
 
-def phase_view(frame: PhaseFrame, origin: str = PHASE_ENTITY, contents: Sequence[str] | str = "$origin/**") -> rrb.Spatial2DView:
+def phase_view(frame: PhaseFrame, origin: str = PHASE_ENTITY, contents: Sequence[str] | str = "$origin/**",
+               name: str = PHASE_VIEW_NAME) -> rrb.Spatial2DView:
     return rrb.Spatial2DView(
         origin=origin,
         contents=contents,
-        name=PHASE_VIEW_NAME,
+        name=name,
         visual_bounds=rrb.VisualBounds2D(x_range=(-frame.half_x, frame.half_x), y_range=(-frame.half_y, frame.half_y)),
         # Temporal points from the start to the cursor: the trajectory so far.
         time_ranges=rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),

@@ -65,8 +65,15 @@ def write_study_recording(
     if frame is not None:
         left.append(phase_view(frame, "/", [f"+ /{PHASE_ENTITY}/**"] + [f"+ /{parts[label]}/{PHASE_ENTITY}/**"
                                                                        for label, _ in phased]))
-    root = rrb.Horizontal(rrb.Vertical(*left), rrb.Grid(*views, name="Overlays"), column_shares=[2, 3]) if views \
+    root = rrb.Horizontal(rrb.Vertical(*left), rrb.Grid(*views, name="Overlays"), column_shares=[2, 3], name="Overview") if views \
         else rrb.Vertical(*left)
+    if frame is not None and len(phased) > 1:
+        # the phase planes side by side too, one per run on the same axes (the overlay hides
+        # a small trajectory under a large one)
+        side = [phase_view(frame, "/", [f"+ /{PHASE_ENTITY}/**", f"+ /{parts[label]}/{PHASE_ENTITY}/**"], name=label)
+                for label, _ in phased]
+        root = rrb.Tabs(root,
+                        rrb.Grid(*side, name="Phase planes side by side"))
     path.parent.mkdir(parents=True, exist_ok=True)
     with recording(path, with_panels(root), application_id, recording_name) as rec:
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True, strict=True)
