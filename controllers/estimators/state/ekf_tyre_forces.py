@@ -180,9 +180,13 @@ class EkfTyreForces:
         beta = float(kf.x[BETA, 0])
         vx = self._forward_speed(sensors, inputs, ax, beta)
         fx = self._longitudinal_forces(sensors, ax, ay)
-        # the yaw moment of the longitudinal forces (torque vectoring), small steer angles
+        # the yaw moment of torque vectoring and brake steering, small steer angles: from the
+        # wheel torques alone (not the open-loop Fx, whose wheel-acceleration term is noise
+        # here), zero when left and right torques are equal
+        wheel_torque = sensors.motor_torque - self._brake * sensors.brake_pressure
+        mz_x = -float(self._planar.wheel_xy[:, 1] @ wheel_torque) / self._wheel_radius
         u = np.array([float(np.mean(sensors.steer[:2])), vx / max(math.cos(beta), 0.5), ax, ay,
-                      float(np.mean(sensors.steer[2:])), -float(self._planar.wheel_xy[:, 1] @ fx),
+                      float(np.mean(sensors.steer[2:])), mz_x,
                       float(np.mean(self._friction(inputs.get("mu"))))])
         kf.predict_model(u, self._model, self._dt)
         if vx >= o.min_speed:

@@ -8,8 +8,8 @@ State x (seed 004 eq 1, the two cornering stiffnesses appended as random-walk pa
 Input u = [delta, v, ax, ay, delta_r, mz_x, mu]: front road-wheel angle [rad], absolute
 speed [m/s], measured longitudinal and lateral acceleration [m/s^2] (the planar model's load
 transfer only), rear road-wheel angle [rad] (0 without 4WS), the yaw moment of the
-longitudinal tyre forces [N m] (torque vectoring: -sum y_i Fx_i; 0 for the seed's car, whose
-rear-wheel drive makes none) and the road friction [-] (the planar model's tyres only). A yaw
+longitudinal tyre forces [N m] (torque vectoring: -sum y_i Fx_i, taken from the wheel torques;
+0 for the seed's car, whose rear motors get equal torques) and the road friction [-] (the planar model's tyres only). A yaw
 controller's rear steer and torque vectoring would otherwise be read as sideslip.
 
 Both models share the body dynamics (small angles, vx ~ v, vy = v beta, as the seed says):
