@@ -75,11 +75,16 @@ def seed000_row(case: str, config: str, mu_mode: str, res) -> dict:
            "time_outside_region_s": value("phase_plane_time_outside"),
            "path_deviation_max_m": value("path_deviation_max"), "cone_hits": value("cone_hits"),
            "chattering_Nm_s": float(np.mean([value(f"chattering_cmd_torque_{w}") for w in WHEELS])),
-           "compute_us": {k[4:-16]: float(v["value"]) for k, v in m.items() if k.endswith("_compute_us_mean")},
+           "compute_us": compute_us(m),
            "real_time_factor": float(res.metrics["real_time_factor"]["value"])}
     if case.startswith("step"):
         row["overshoot"] = step_overshoot(res["t"], res["yaw_rate"])
     return row
+
+
+def compute_us(m: dict) -> dict[str, float]:
+    """Each plug-in's mean compute time per update [us] from a run's metrics (by plug-in id)."""
+    return {k[4:-16]: float(v["value"]) for k, v in m.items() if k.endswith("_compute_us_mean")}
 
 
 def step_overshoot(t: np.ndarray, r: np.ndarray) -> float:
@@ -174,7 +179,7 @@ def lane_change_row(config: str, res) -> dict:
             "distance_to_3m": float(x[reached[0]] - x[0]) if reached.size else math.nan,
             "yaw_rate_error_rms_deg_s": math.degrees(float(m["yaw_rate_error_rms"]["value"]))
             if "yaw_rate_error_rms" in m else math.nan,
-            "compute_us": {k[4:-16]: float(v["value"]) for k, v in m.items() if k.endswith("_compute_us_mean")}}
+            "compute_us": compute_us(m)}
 
 
 def split_mu_row(config: str, res) -> dict:
@@ -186,7 +191,7 @@ def split_mu_row(config: str, res) -> dict:
             "heading_change_deg": math.degrees(float(m["heading_change"]["value"])),
             "stopping_distance_m": float(m["stopping_distance"]["value"]),
             "lock_time_fl_s": lock["fl"], "lock_time_rl_s": lock["rl"],
-            "compute_us": {k[4:-16]: float(v["value"]) for k, v in m.items() if k.endswith("_compute_us_mean")}}
+            "compute_us": compute_us(m)}
 
 
 def first_time(t: np.ndarray, flags: np.ndarray) -> float:

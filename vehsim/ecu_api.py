@@ -152,8 +152,15 @@ class DriverDemand:
         row[0], row[1], row[2] = self.steering_wheel_angle, self.torque, self.brake_pressure
 
 
-def _wheel_bound(value: float) -> np.ndarray:
-    return np.full(4, value)
+def _unbounded(value: float) -> np.ndarray:
+    a = np.full(4, value)
+    a.flags.writeable = False
+    return a
+
+
+# The default per-wheel bounds of every ChassisDemand: shared and read-only, so an upper layer
+# that sets none allocates nothing per call (a layer builds one or two demands a tick).
+_NO_MIN, _NO_MAX = _unbounded(-math.inf), _unbounded(math.inf)
 
 
 @dataclass(frozen=True, eq=False)
@@ -173,8 +180,8 @@ class ChassisDemand:
     steer_front: float = 0.0
     steer_rear: float = 0.0
     brake_pressure: float = 0.0
-    torque_min: np.ndarray = field(default_factory=lambda: _wheel_bound(-math.inf))
-    torque_max: np.ndarray = field(default_factory=lambda: _wheel_bound(math.inf))
+    torque_min: np.ndarray = field(default_factory=lambda: _NO_MIN)
+    torque_max: np.ndarray = field(default_factory=lambda: _NO_MAX)
 
     CHANNELS = ("fx", "mz", "steer_front", "steer_rear", "brake_pressure")
     UNITS = ("N", "N m", "rad", "rad", "bar")

@@ -93,12 +93,7 @@ class WorkloadQP:
         ax = np.column_stack([a[TOTAL], a[YAW], np.ones(4)]).ravel()
         self._osqp.update(Px=2.0 * w / np.max(w), Ax=ax, l=np.r_[b, lower], u=np.r_[b, upper])
         res = self._osqp.solve(raise_error=False)
-        x = res.x
-        if res.info.status_val not in _SOLVED or x is None or not np.all(np.isfinite(x)):
-            return None
-        if not (np.allclose(a @ x, b, rtol=1e-6, atol=1e-3) and np.all(x >= lower - 1e-3) and np.all(x <= upper + 1e-3)):
-            return None
-        return np.clip(x, lower, upper)
+        return _feasible(res.x if res.info.status_val in _SOLVED else None, a, b, lower, upper)
 
 
 _SOLVED = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
@@ -110,15 +105,22 @@ def qp_allocation(t_req: float, dm: float, weights: np.ndarray, a: np.ndarray, l
     persistent :class:`WorkloadQP` is tested against); None when infeasible."""
     scale = float(np.max(weights))
     p = sparse.diags(2.0 * np.asarray(weights, float) / scale, format="csc")
+    b = np.array([t_req, dm], float)
     with warnings.catch_warnings():      # an infeasible demand is an expected outcome here
         warnings.filterwarnings("ignore", message="OSQP exited with status")
-        x = qpsolvers.solve_qp(p, np.zeros(4), A=sparse.csc_matrix(a), b=np.array([t_req, dm], float),
+        x = qpsolvers.solve_qp(p, np.zeros(4), A=sparse.csc_matrix(a), b=b,
                                lb=lower, ub=upper, solver="osqp", eps_abs=1e-9, eps_rel=1e-9, polishing=True,
                                max_iter=20000, verbose=False, raise_error=False)
+    return _feasible(x, a, b, lower, upper)
+
+
+def _feasible(x: np.ndarray | None, a: np.ndarray, b: np.ndarray, lower: np.ndarray,
+              upper: np.ndarray) -> np.ndarray | None:
+    """A solver's T clipped to its bounds when it meets eqs 44-46 (1e-3 N m), else None: an
+    infeasible demand's "solution" is the solver's last iterate, not an allocation."""
     if x is None or not np.all(np.isfinite(x)):
         return None
-    if not (np.allclose(a @ x, [t_req, dm], rtol=1e-6, atol=1e-3)
-            and np.all(x >= lower - 1e-3) and np.all(x <= upper + 1e-3)):
+    if not (np.allclose(a @ x, b, rtol=1e-6, atol=1e-3) and np.all(x >= lower - 1e-3) and np.all(x <= upper + 1e-3)):
         return None
     return np.clip(x, lower, upper)
 

@@ -23,13 +23,14 @@ per 100 Hz tick. Outside the grid the inputs are clamped (flat beyond the outer 
 
 from __future__ import annotations
 
-import bisect
 import contextlib
 import functools
 import io
 from dataclasses import dataclass
 
 import numpy as np
+
+from controllers.common.grid import cell
 
 #: The seven terms of a PD-type fuzzy controller's inputs and output, negative big to positive big.
 SEVEN_TERMS = ("NB", "NM", "NS", "ZE", "PS", "PM", "PB")
@@ -69,21 +70,9 @@ class Partition:
 
     def memberships(self, x: float) -> tuple[float, ...]:
         """Grades of the terms at ``x`` (they sum to 1; at most two are non-zero)."""
-        p = self.breakpoints
-        if len(p) == 3:       # the original three-term form, kept bit for bit
-            p1, p2, p3 = p
-            low = 1.0 if x <= p1 else max(0.0, (p2 - x) / (p2 - p1))
-            high = 1.0 if x >= p3 else max(0.0, (x - p2) / (p3 - p2))
-            return low, 1.0 - low - high, high
-        grades = [0.0] * len(p)
-        if x <= p[0]:
-            grades[0] = 1.0
-        elif x >= p[-1]:
-            grades[-1] = 1.0
-        else:
-            k = bisect.bisect_right(p, x) - 1          # p[k] <= x < p[k+1]
-            right = (x - p[k]) / (p[k + 1] - p[k])
-            grades[k], grades[k + 1] = 1.0 - right, right
+        k, k1, right = cell(self.breakpoints, float(x))     # p[k] <= x <= p[k+1], clamped
+        grades = [0.0] * len(self.breakpoints)
+        grades[k], grades[k1] = 1.0 - right, right
         return tuple(grades)
 
     def grid(self, per_segment: int) -> np.ndarray:
@@ -179,20 +168,17 @@ class RuleSurface:
         """The output at input ``x`` (a float or an array) and the scalar input ``y``, both
         clamped to the grid: linear in y between the two grid columns around it, then linear
         in x (bilinear interpolation, done as two 1-D ones: a few us)."""
-        gy = self.y
-        yc = min(max(float(y), gy[0]), gy[-1])
-        j = min(max(bisect.bisect_right(gy, yc) - 1, 0), gy.size - 2)
-        v = (yc - gy[j]) / (gy[j + 1] - gy[j])
-        column = self.z[:, j] * (1.0 - v) + self.z[:, j + 1] * v
+        j, j1, v = cell(self._yl, float(y))
+        column = self.z[:, j] * (1.0 - v) + self.z[:, j1] * v
         return np.interp(x, self.x, column)     # np.interp clamps at the ends
 
     def scalar(self, x: float, y: float) -> float:
         """The output at one point (x, y), clamped to the grid: the bilinear interpolation of
         :meth:`__call__` without arrays (about 1 us)."""
-        i, u = _cell(self._xl, float(x))
-        j, v = _cell(self._yl, float(y))
-        lo, hi = self._zl[i], self._zl[i + 1]
-        return (lo[j] * (1.0 - v) + lo[j + 1] * v) * (1.0 - u) + (hi[j] * (1.0 - v) + hi[j + 1] * v) * u
+        i, i1, u = cell(self._xl, float(x))
+        j, j1, v = cell(self._yl, float(y))
+        lo, hi = self._zl[i], self._zl[i1]
+        return (lo[j] * (1.0 - v) + lo[j1] * v) * (1.0 - u) + (hi[j] * (1.0 - v) + hi[j1] * v) * u
 
     def pairs(self, x, y) -> np.ndarray:
         """The output at the points (x[k], y[k]) (sequences of one length, e.g. four wheels),
@@ -200,15 +186,6 @@ class RuleSurface:
         xs, ys = np.asarray(x, float).tolist(), np.asarray(y, float).tolist()
         return np.array([self.scalar(a, b) for a, b in zip(xs, ys)])
 
-
-def _cell(grid: list[float], value: float) -> tuple[int, float]:
-    """The grid cell holding ``value`` (clamped) and the fraction of the way across it."""
-    if value <= grid[0]:             # comparisons, not min/max: this runs several times a tick
-        return 0, 0.0
-    if value >= grid[-1]:
-        return len(grid) - 2, 1.0
-    k = bisect.bisect_right(grid, value) - 1
-    return k, (value - grid[k]) / (grid[k + 1] - grid[k])
 
 
 @functools.lru_cache(maxsize=16)

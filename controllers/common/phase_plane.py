@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import bisect
-
 import numpy as np
+
+from controllers.common.grid import cell
 
 
 @dataclass(frozen=True)
@@ -119,7 +119,7 @@ class PhasePlaneTable:
             stacked = np.stack([np.asarray(t, float) for t in (self.slope, self.lower, self.upper)], axis=-1)
             object.__setattr__(self, "_stacked", stacked)
             object.__setattr__(self, "_grids", tuple(list(map(float, g)) for g in (self.vx, self.delta, self.mu)))
-        cells = [_cell(g, float(v)) for g, v in zip(self._grids, (vx, delta, mu))]
+        cells = [cell(g, float(v)) for g, v in zip(self._grids, (vx, delta, mu))]
         (i0, i1, wi), (j0, j1, wj), (k0, k1, wk) = cells
         lo = stacked[i0, j0, k0] * (1 - wk) + stacked[i0, j0, k1] * wk
         lo2 = stacked[i0, j1, k0] * (1 - wk) + stacked[i0, j1, k1] * wk
@@ -131,11 +131,3 @@ class PhasePlaneTable:
     def contains(self, beta, beta_dot, vx, delta, mu):
         return self.excess(beta, beta_dot, vx, delta, mu) <= 0.0
 
-
-def _cell(grid: list[float], v: float) -> tuple[int, int, float]:
-    """The grid cell (i, i + 1) around ``v`` (clamped to the grid) and the weight of i + 1."""
-    if len(grid) == 1:
-        return 0, 0, 0.0
-    v = min(max(v, grid[0]), grid[-1])
-    i = min(max(bisect.bisect_right(grid, v) - 1, 0), len(grid) - 2)
-    return i, i + 1, (v - grid[i]) / (grid[i + 1] - grid[i])

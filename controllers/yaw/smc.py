@@ -77,8 +77,6 @@ from controllers.common.reference import YawReference
 from vehsim.ecu_api import ChassisDemand, DriverDemand, Input, PluginContext, RateOptions, Signal, param
 
 NO_LIMIT = (math.inf, math.inf)
-_NO_MIN, _NO_MAX = np.full(4, -math.inf), np.full(4, math.inf)
-_NO_MIN.flags.writeable = _NO_MAX.flags.writeable = False
 
 
 def _clip(x: float, bound: float) -> float:
@@ -265,6 +263,5 @@ class SlidingModeAfsTv:
             steer_add, mz = law.steer_add, law.yaw_moment
             log.update(surface=law.surface, corrective=law.corrective, switching=law.switching,
                        steer_add=steer_add, saturated=float(law.saturated), active=1.0)
-        # no per-wheel bounds of its own: the shared unbounded arrays (read-only), not new ones per call
         return ChassisDemand(fx=upstream.torque / self._radius, mz=mz, steer_front=delta_f + steer_add,
-                             brake_pressure=upstream.brake_pressure, torque_min=_NO_MIN, torque_max=_NO_MAX), log
+                             brake_pressure=upstream.brake_pressure), log
