@@ -43,14 +43,18 @@ def ecu_metrics(timing: dict[str, dict]) -> dict[str, dict]:
 
 def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = False,
         stability_band: mx.PhasePlaneBand | mx.PhasePlaneTable | None = None,
-        record: str = "auto") -> RunResult:
+        record: str = "auto", ecu: str = "inprocess", ecu_options=None) -> RunResult:
     """Simulate ``scenario``; with ``out``, write timeseries.parquet, metrics.json and run.rrd there.
 
     The derived channels (``yaw_rate_ref``, ``beta_rate``; :mod:`vehsim.derived`) are added to
     the recorded ones. ``stability_band``: the seed 000 eq 32 beta-betadot region (a fixed band or
     a table over vx, delta_f, mu; default: the scenario's ``[stability_band]``); with it the metrics get the phase-plane excursion and run.rrd
     draws the band's boundary in the phase plane. ``record``: keep the channels in memory or
-    stream them to disk (``"auto"``: disk for a long run; :mod:`vehsim.recording`).
+    stream them to disk (``"auto"``: disk for a long run; :mod:`vehsim.recording`). ``ecu``:
+    where the ECU stack runs: ``"inprocess"`` (default), ``"udp"`` (a child process serving it
+    over UDP on 127.0.0.1) or ``"udp://127.0.0.1:PORT"`` (a running ``vehsim ecu-serve``);
+    ``ecu_options``: a :class:`vehsim.ecu_remote.RemoteOptions` (timeouts, real time). With a
+    link model or over UDP, metrics.json gets an ``ecu_link`` section (:mod:`vehsim.link_model`).
 
     A failed run (divergence, plug-in error) still returns and writes everything it recorded;
     ``result.status`` is then ``"failed"`` and ``result.failure`` holds the time and cause.
@@ -62,7 +66,8 @@ def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = F
     try:
         with guarded() as interrupt:
             result = simulate(scenario, progress=progress, record=record,
-                              store_dir=None if run_dir is None else run_dir.path)
+                              store_dir=None if run_dir is None else run_dir.path, ecu=ecu,
+                              ecu_options=ecu_options)
             band, hit_cones = _evaluate(scenario, result, stability_band)
             if run_dir is not None:
                 write_outputs(result, run_dir, band, hit_cones)
@@ -102,6 +107,8 @@ def _evaluate(scenario: Scenario, result: RunResult, stability_band):
     result.metrics = info | {"metrics": run_metrics(result.channels) | extra | ecu_metrics(result.ecu_timing)}
     result.metrics["ecu"] = {"calibration": dict(scenario.calibration.sources),
                              "stack": scenario.stack.describe(), "compute": result.ecu_timing}
+    if result.link:
+        result.metrics["ecu_link"] = result.link      # model, counts, round-trip times [us]
     if band is not None:
         excess = mx.band_excess(*band, result.channels["beta"], result.channels["beta_rate"])
         result.metrics["metrics"] |= mx.phase_plane_excursion(result.channels["t"], excess)

@@ -1,6 +1,9 @@
 """The ``vehsim`` command line: a thin layer over the Python API.
 
     vehsim run SCENARIO [--out DIR] [--seed N] [--duration S] [--set key.path=value ...] [--quiet]
+               [--ecu inprocess|udp|udp://127.0.0.1:PORT] [--realtime] [--reply-timeout S]
+               [--hello-timeout S]
+    vehsim ecu-serve SCENARIO [--set key.path=value ...] [--port N] [--once]
     vehsim list
     vehsim info VEHICLE [--json] | vehsim info --plugin NAME [--json]
     vehsim tyre eval TIR --inputs IN.csv --out OUT.csv [--mode 111]
@@ -68,19 +71,41 @@ def _print_mapping(values: dict, as_json: bool) -> None:
             print(f"{key:{width}s} {value}")
 
 
-def cmd_run(args) -> int:
-    import vehsim
-
+def _overrides(args) -> dict:
     overrides = _parse_sets(args.set)
     if args.seed is not None:
         overrides["seed"] = args.seed
     if args.duration is not None:
         overrides["duration"] = args.duration
-    scenario = vehsim.load_scenario(resolve_scenario(args.scenario), overrides)
+    return overrides
+
+
+def _ecu_options(args):
+    """The RemoteOptions of ``vehsim run --ecu ...`` (None in-process)."""
+    if args.ecu == "inprocess":
+        if args.realtime:
+            raise ConfigError("vehsim run", "--realtime", True,
+                              "real time needs the ECU over UDP: --ecu udp or --ecu udp://127.0.0.1:PORT")
+        return None
+    from vehsim.config import from_mapping
+    from vehsim.ecu_remote import RemoteOptions, parse_endpoint
+
+    parse_endpoint(args.ecu)
+    given = {"reply_timeout": args.reply_timeout, "hello_timeout": args.hello_timeout,
+             "realtime": True if args.realtime else None}
+    return from_mapping(RemoteOptions, {k: v for k, v in given.items() if v is not None}, "vehsim run")
+
+
+def cmd_run(args) -> int:
+    import vehsim
+
+    scenario = vehsim.load_scenario(resolve_scenario(args.scenario), _overrides(args))
+    ecu_options = _ecu_options(args)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)       # printed below, once, without a traceback line
-        res = vehsim.run(scenario, out, progress=not args.quiet and sys.stderr.isatty())
+        res = vehsim.run(scenario, out, progress=not args.quiet and sys.stderr.isatty(), ecu=args.ecu,
+                         ecu_options=ecu_options)
     m = res.metrics
     for w in m.get("warnings", ()):
         print(f"vehsim: warning: {w}", file=sys.stderr)
@@ -91,9 +116,28 @@ def cmd_run(args) -> int:
               f"(real-time factor {m['real_time_factor']['value']:.1f})")
         for key, v in m["metrics"].items():
             print(f"  {key:18s} {v['value']:12.4g} {v['unit']}")
+        link = m.get("ecu_link")
+        if link:
+            rtt = link.get("rtt_us")
+            print(f"  ecu link: {link['transport']} {link['mode']}, {link['commands']} commands: "
+                  f"{link['applied']} applied, {link['lost']} lost, {link['late']} late, "
+                  f"{link['overtaken']} overtaken"
+                  + (f"; round trip mean {rtt['mean']:.0f} us, p99 {rtt['p99']:.0f} us" if rtt else ""))
         for kind, path in res.paths.items():
             print(f"  {kind:8s} {path}")
     return 0 if res.ok else 1
+
+
+def cmd_ecu_serve(args) -> int:
+    from vehsim.ecu_server import serve
+    from vehsim.scenario import load_scenario, scenario_from_dict
+
+    if args.resolved:       # the scenario exactly as the parent simulator resolved it
+        data = json.loads(Path(args.resolved).read_text())
+        scenario = scenario_from_dict(data["data"], data["source"])
+    else:
+        scenario = load_scenario(resolve_scenario(args.scenario), _overrides(args))
+    return serve(scenario, args.port, once=args.once, parent=args.parent)
 
 
 def cmd_list(args) -> int:
@@ -300,7 +344,31 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                    help="override a scenario field, e.g. initial.speed_kph=100 (repeatable)")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    r.add_argument("--ecu", default="inprocess", metavar="WHERE",
+                   help="where the ECU stack runs: inprocess (default); udp: a child process over "
+                        "UDP on 127.0.0.1; udp://127.0.0.1:PORT: a running `vehsim ecu-serve`")
+    r.add_argument("--realtime", action="store_true",
+                   help="over UDP: pace the plant to the wall clock; late commands are dropped "
+                        "(default: the scenario's [ecu.link] mode, lockstep)")
+    r.add_argument("--reply-timeout", type=float, metavar="S",
+                   help="over UDP: s to wait for the ECU's reply (default: the stack's largest "
+                        "call_timeout + 2 s)")
+    r.add_argument("--hello-timeout", type=float, metavar="S",
+                   help="over UDP: s for the ECU server to start and build its plug-ins (default 120)")
     r.set_defaults(func=cmd_run)
+
+    e = sub.add_parser("ecu-serve", help="serve a scenario's ECU stack over UDP on 127.0.0.1 "
+                                         "(controller in the loop)")
+    e.add_argument("scenario", help="scenario .toml, or a bundled scenario name")
+    e.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                   help="override a scenario field, as for vehsim run (both sides must agree)")
+    e.add_argument("--seed", type=int)
+    e.add_argument("--duration", type=float, help="s")
+    e.add_argument("--port", type=int, default=47800, help="UDP port (default 47800; 0: any free, printed)")
+    e.add_argument("--once", action="store_true", help="exit after one session")
+    e.add_argument("--resolved", help=argparse.SUPPRESS)   # the parent's resolved scenario (JSON)
+    e.add_argument("--parent", type=int, help=argparse.SUPPRESS)   # exit when this process is gone
+    e.set_defaults(func=cmd_ecu_serve)
 
     sub.add_parser("list", help="vehicles, tyres, roads, scenarios and plug-ins").set_defaults(func=cmd_list)
 

@@ -395,21 +395,23 @@ class EcuStack:
         unit.log.commit(k)
         return output
 
-    def _logs(self) -> list[SignalLog]:
+    def logs(self) -> list[SignalLog]:
+        """Every SignalLog the stack records into, in channel order (a remote ECU sends their
+        rows: :mod:`vehsim.ecu_server`)."""
         units = [u for u, _ in self.estimators] + self.layers
         return [self.driver_log, *(u.log for u in units), self.cmd_log, *(u.timing for u in units)]
 
     def columns(self, start: int, stop: int) -> dict[str, np.ndarray]:
         """Every recorded channel for steps start..stop-1."""
         out = {}
-        for log in self._logs():
+        for log in self.logs():
             out |= log.columns(start, stop)
         return out
 
     def drop_before(self, step: int) -> None:
         """Forget the rows steps from ``step`` on do not need (a long run's written chunk);
         the compute-time statistics keep counting them."""
-        for log in self._logs():
+        for log in self.logs():
             dropped = log.drop_before(step)
             if log.prefix.startswith("ecu."):
                 self._compute[log.prefix] = self._compute_stats(log.prefix, dropped[:, 0])

@@ -45,6 +45,30 @@ class SignalLog:
         """The rows recorded and not yet dropped (a view)."""
         return self._rows[:self.count]
 
+    @property
+    def steps(self) -> np.ndarray:
+        """The step of each recorded row (a view)."""
+        return self._steps[:self.count]
+
+    def set(self, step: int, j: int, value: float) -> bool:
+        """Overwrite channel ``j`` of the row recorded at ``step`` (a value known only later);
+        False when no row of that step is held any more."""
+        i = int(np.searchsorted(self._steps[:self.count], step, side="right")) - 1
+        if i < 0 or self._steps[i] != step:
+            return False
+        self._rows[i, j] = value
+        return True
+
+    def span(self, start: int, stop: int) -> tuple[int, int]:
+        """The rows [lo, hi) that :meth:`columns` over steps start..stop-1 reads: the one held
+        at ``start`` and those before ``stop`` (at least one row when there are rows, so a
+        copy of them gives the same columns)."""
+        if self.count == 0:
+            return 0, 0
+        lo = max(int(np.searchsorted(self._steps[:self.count], start, side="right")) - 1, 0)
+        hi = max(int(np.searchsorted(self._steps[:self.count], stop, side="left")), lo + 1)
+        return lo, hi
+
     def columns(self, start: int, stop: int) -> dict[str, np.ndarray]:
         """Each channel for steps start..stop-1 (zero-order hold; NaN before the first update)."""
         if not self.names or stop <= start or self.count == 0:

@@ -6,7 +6,10 @@ samples the recorded truth, then the driver, the estimators and the controller l
 in that order (:class:`vehsim.ecu_loop.EcuStack`); the command acts on the actuators from
 the next step (brake and steering, which are MuJoCo
 constraints, one step later), so the ECU has one physics step of computation delay, as a
-real one has at least one sample.
+real one has at least one sample. The ``[ecu.link]`` model (:mod:`vehsim.link_model`) may
+delay or lose commands: MuJoCo's loop then also stops at the step a delayed command arrives
+at. The ECU stack may run in another process over UDP (:mod:`vehsim.ecu_remote`), in
+lock-step bit-identical to in-process, or paced to the wall clock.
 
 A run that diverges (NaN, runaway speed, rollover, CG on the ground), whose plug-in raises,
 or that gets SIGINT / SIGTERM (:mod:`vehsim.interrupt`) stops there, is marked failed with
@@ -15,6 +18,7 @@ the time and cause, and keeps everything recorded so far.
 
 from __future__ import annotations
 
+import gc
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +28,9 @@ import numpy as np
 
 from vehsim import channels as ch
 from vehsim.ecu_loop import EcuStack, PluginError
+from vehsim.ecu_protocol import LinkError
 from vehsim.interrupt import guarded
+from vehsim.link_model import CommandLink
 from vehsim.plant import BAD_QACC, OK, STATUS_TEXT, Plant, attached
 from vehsim.recording import ColumnStore, chunk_steps
 from vehsim.scenario import Scenario
@@ -48,6 +54,7 @@ class RunResult:
     paths: dict[str, Path] = field(default_factory=dict)
     ecu_timing: dict[str, dict] = field(default_factory=dict)  # per ECU plug-in: compute time
     units: dict[str, str] = field(default_factory=dict)        # of the sensor.* / ECU-side channels
+    link: dict = field(default_factory=dict)     # the ECU link's model, counts and round trips (if active)
 
     @property
     def ok(self) -> bool:
@@ -66,16 +73,23 @@ class RunResult:
 
 
 def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto",
-             store_dir: Path | None = None) -> RunResult:
+             store_dir: Path | None = None, ecu: str = "inprocess", ecu_options=None) -> RunResult:
     """Run ``scenario``; see :func:`vehsim.run` for outputs.
 
     ``record``: where the channels go (:mod:`vehsim.recording`): ``"memory"``, ``"disk"``
     (streamed in chunks, flat memory) or ``"auto"`` (disk when the record would be large);
-    ``store_dir``: the directory a streamed record's column store is made in.
+    ``store_dir``: the directory a streamed record's column store is made in. ``ecu``: where
+    the ECU stack runs: ``"inprocess"``, or over UDP in another process, ``"udp"`` (a child
+    server) or ``"udp://127.0.0.1:PORT"`` (:mod:`vehsim.ecu_remote`; ``ecu_options``: its
+    :class:`vehsim.ecu_remote.RemoteOptions`).
     """
     f = scenario.file
     dt = f.plant.dt
     n = int(round(f.duration / dt))
+    remote = ecu != "inprocess"
+    if remote:
+        from vehsim.ecu_remote import parse_endpoint
+        parse_endpoint(ecu)      # a bad endpoint is bad input: before anything runs
     plant = Plant(scenario.vehicle, scenario.tyre, scenario.road, dt=dt,
                   imu_position=scenario.sensors.imu_position, stiff_suspension=f.plant.stiff_suspension,
                   faults=scenario.faults, use_mode=f.plant.tyre_use_mode, tyre_camber=f.plant.tyre_camber,
@@ -83,67 +97,120 @@ def simulate(scenario: Scenario, progress: bool = False, *, record: str = "auto"
     plant.reset(f.initial.state())
     sensors = SensorSuite(scenario.sensors, dt, f.seed)
     record = _Record.for_run(scenario, n, sensors, plant, record, store_dir)
-    ecu = EcuStack(scenario, dt, record.rows)
+    with guarded() as interrupt:
+        stack = _ecu(scenario, dt, record.rows, ecu, ecu_options, interrupt)
+        try:
+            return _run(scenario, n, plant, sensors, record, stack, interrupt, progress)
+        finally:
+            if remote:
+                stack.shutdown()     # BYE, and the child server stops
+
+
+def _ecu(scenario, dt, rows, ecu, options, interrupt):
+    if ecu == "inprocess":
+        return EcuStack(scenario, dt, rows)
+    from vehsim.ecu_remote import RemoteEcu
+    return RemoteEcu(scenario, dt, rows, ecu, options, stop=lambda: interrupt.cause if interrupt.signum else None)
+
+
+def _apply(plant: Plant, command) -> None:
+    """Set the actuators to an ActuatorCommand."""
+    steer = np.array([command.steer_front, command.steer_front, command.steer_rear, command.steer_rear])
+    plant.command(np.asarray(command.torque, float), np.asarray(command.brake_pressure, float), steer)
+
+
+def _run(scenario, n, plant, sensors, record, ecu, interrupt, progress) -> RunResult:
+    f = scenario.file
+    dt = f.plant.dt
     status, failure = "ok", None
     try:
         ecu.reset()
-    except PluginError as exc:  # a plug-in that cannot start: a failed run at t = 0
+    except (PluginError, LinkError) as exc:  # a plug-in (or link) that cannot start: a failed run at t = 0
         status, failure = "failed", {"time": 0.0, "cause": str(exc)}
     tick = ecu.tick_every
+    remote = not isinstance(ecu, EcuStack)
+    realtime = remote and ecu.realtime
+    spec = f.ecu.link
+    # Real time: a reply must be received by the next ECU tick; the modelled delay follows it.
+    link = CommandLink(spec, dt, f.seed, tick, record.rows, lambda c: _apply(plant, c),
+                       record=remote or spec.modelled, deadline_steps=tick if realtime else None)
     # Load (or compile) the sensor kernel now, so the run's wall time measures simulation only.
     SensorSuite(scenario.sensors, dt, f.seed).sample(0, np.zeros((1, ch.N_TRUTH)), 0.0)
     sensor_log = SignalLog("sensor", tuple(sensors.names), record.rows // tick + 2)
+    sources = [sensor_log, ecu, link]
     bar = None
     if progress:
         from tqdm import tqdm   # only with a progress bar
         bar = tqdm(total=round(f.duration, 3), unit="sim s", desc=scenario.name, leave=False)
-    # MuJoCo resets the state on a bad acceleration; this live struct counts those events.
-    bad_qacc = plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+    pace = None
     t0 = time.perf_counter()
     try:
-        with guarded() as interrupt, attached(plant):
-            k = 0  # steps done
-            while k < n and status == "ok":
-                if not record.room(k):
-                    record.roll(k, sensor_log, ecu)
-                # MuJoCo runs the steps up to the next ECU tick (step k = m tick + 1) in its own loop.
-                steps = min(1 if k == 0 else tick - (k - 1) % tick, n - k, record.room(k))
-                code = plant.advance(record.rec, steps)
-                k += steps
-                if code == OK and bad_qacc.number:
-                    code = BAD_QACC
-                if code != OK:
-                    status, failure = "failed", {"time": plant.last_step * dt, "cause": STATUS_TEXT[code]}
-                    break
-                last = k - 1
-                if last % tick:
-                    continue
-                try:
-                    frame = sensors.sample(last, record.rec, ecu.demand.steering_wheel_angle, record.base)
-                    sensor_log.add(last, sensors.values(frame))
-                    command = ecu.tick(last, frame)
-                except PluginError as exc:  # a plug-in failed: stop, keep what was recorded
-                    status, failure = "failed", {"time": last * dt, "cause": str(exc)}
-                    break
-                if command is not None:
-                    steer = np.array([command.steer_front, command.steer_front,
-                                      command.steer_rear, command.steer_rear])
-                    plant.command(np.asarray(command.torque, float),
-                                  np.asarray(command.brake_pressure, float), steer)
-                if interrupt.signum:    # SIGINT / SIGTERM: stop here, keep the run (vehsim.interrupt)
-                    status, failure = "failed", {"time": last * dt, "cause": interrupt.cause}
-                    break
-                if bar is not None and last % 1000 < tick:
-                    bar.n = round(last * dt, 3)
-                    bar.refresh()
+        with attached(plant):
+            if status == "ok":
+                if realtime:
+                    from vehsim.ecu_remote import RealTimePacer
+                    gc.collect()        # what the set-up allocated is kept: no full collection mid-run
+                    gc.freeze()
+                    pace = RealTimePacer(dt, tick)
+                status, failure = _loop(n, dt, plant, sensors, record, sensor_log, ecu, link, sources,
+                                        interrupt, bar, pace)
     finally:
         ecu.close()     # ends the plug-in call watch (vehsim.watchdog)
     wall = time.perf_counter() - t0
     if bar is not None:
         bar.close()
-    channels = record.finish(plant.rows_recorded, sensor_log, ecu)
+    channels = record.finish(plant.rows_recorded, sources)
+    stats = {}
+    if link.record:
+        # in-process the plant always waits for the ECU: lock-step whatever [ecu.link] mode says
+        stats = {"transport": "inprocess", "mode": "lockstep"} | (ecu.stats() if remote else {}) | link.summary()
+        stats |= pace.summary() if pace is not None else {}
     return RunResult(scenario, channels, status, failure, wall, ecu_timing=ecu.timing(),
-                     units=sensors.units | ecu.units)
+                     units=sensors.units | ecu.units | link.units, link=stats)
+
+
+def _loop(n, dt, plant, sensors, record, sensor_log, ecu, link, sources, interrupt, bar, pace):
+    """Step the plant to ``n`` steps with the ECU in the loop; (status, failure)."""
+    tick = ecu.tick_every
+    # MuJoCo resets the state on a bad acceleration; this live struct counts those events.
+    bad_qacc = plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+    k = 0  # steps done
+    while k < n:
+        if not record.room(k):
+            record.roll(k, sources)
+        # MuJoCo runs the steps up to the next ECU tick (step k = m tick + 1) in its own loop,
+        # or to the step a delayed command arrives at; in real time one step at a time.
+        steps = 1 if pace is not None else min(1 if k == 0 else tick - (k - 1) % tick, n - k, record.room(k))
+        steps = link.steps_until_arrival(k, steps)
+        code = plant.advance(record.rec, steps)
+        k += steps
+        if code == OK and bad_qacc.number:
+            code = BAD_QACC
+        if code != OK:
+            return "failed", {"time": plant.last_step * dt, "cause": STATUS_TEXT[code]}
+        last = k - 1
+        try:
+            if pace is not None:
+                pace.wait(last)
+                for step, command in ecu.poll():
+                    link.send(step, command, last)
+            link.deliver(last)
+            if last % tick:
+                continue
+            frame = sensors.sample(last, record.rec, ecu.demand.steering_wheel_angle, record.base)
+            sensor_log.add(last, sensors.values(frame))
+            command = ecu.tick(last, frame)
+        except (PluginError, LinkError) as exc:  # a plug-in (or the link) failed: stop, keep what was recorded
+            return "failed", {"time": last * dt, "cause": str(exc)}
+        if command is not None:
+            link.send(last, command)
+            link.deliver(last)
+        if interrupt.signum:    # SIGINT / SIGTERM: stop here, keep the run (vehsim.interrupt)
+            return "failed", {"time": last * dt, "cause": interrupt.cause}
+        if bar is not None and last % 1000 < tick:
+            bar.n = round(last * dt, 3)
+            bar.refresh()
+    return "ok", None
 
 
 class _Record:
@@ -172,31 +239,30 @@ class _Record:
         """Steps from step ``k`` until the chunk is full."""
         return self.base + self.rows - k
 
-    def roll(self, k: int, sensor_log: SignalLog, ecu: EcuStack) -> None:
+    def roll(self, k: int, sources) -> None:
         """The chunk is full at step ``k``: hand it to the store, carry the rows sensors read."""
-        self.store.append(_chunk(self.rec, self.base, self.written, k, sensor_log, ecu))
+        self.store.append(_chunk(self.rec, self.base, self.written, k, sources))
         self.written = k
         self.rec[:self.keep] = self.rec[self.rows - self.keep:]
         self.base = k - self.keep
         self.plant.record_from(self.base)
 
-    def finish(self, k_done: int, sensor_log: SignalLog, ecu: EcuStack):
+    def finish(self, k_done: int, sources):
         """The run's channels (a dict, or the store with the last chunk in it)."""
-        last = _chunk(self.rec, self.base, self.written, k_done, sensor_log, ecu)
+        last = _chunk(self.rec, self.base, self.written, k_done, sources)
         if self.store is None:
             return last
         self.store.append(last)
         return self.store
 
 
-def _chunk(rec: np.ndarray, base: int, start: int, stop: int, sensor_log: SignalLog,
-           ecu: EcuStack) -> dict[str, np.ndarray]:
-    """The channels of steps start..stop-1 (``rec[j]``: step base + j); the logs then forget
-    the rows those steps needed."""
+def _chunk(rec: np.ndarray, base: int, start: int, stop: int, sources) -> dict[str, np.ndarray]:
+    """The channels of steps start..stop-1 (``rec[j]``: step base + j) and of ``sources``
+    (the sensor log, the ECU, the command link); they then forget the rows those steps needed."""
     rows = rec[start - base:stop - base]
     out = {name: rows[:, j].copy() for j, name in enumerate(ch.TRUTH_NAMES)}
-    out |= sensor_log.columns(start, stop)
-    out |= ecu.columns(start, stop)
-    sensor_log.drop_before(stop)
-    ecu.drop_before(stop)
+    for source in sources:
+        out |= source.columns(start, stop)
+    for source in sources:
+        source.drop_before(stop)
     return out
