@@ -112,6 +112,15 @@ def bench(scenario_path: Path, duration: float = 20.0, steps: int = 20000, round
     }
 
 
+def per_call(fn, calls: int) -> float:
+    """Mean wall time of ``fn()`` [us] over ``calls`` calls, after one warm call."""
+    fn()
+    start = time.perf_counter()
+    for _ in range(calls):
+        fn()
+    return (time.perf_counter() - start) / calls * 1e6
+
+
 def update_cost(res, pid: str) -> dict:
     """ECU plug-in ``pid``'s compute time per update in run ``res`` [us]: the median over its
     updates (the recorded ``ecu.<pid>.compute_us`` is held between them: one sample per change)

@@ -7,8 +7,11 @@ A scenario's ``[ecu]`` table says what the ECU was calibrated with::
     tyre = "ev_225_55R17"      # default: the tyre the ECU's vehicle file names
     mass_scale = 1.15          # the ECU believes the car 15 % heavier (payload on the body)
     road_mu = 0.5              # the ECU is told the road friction (an oracle; default: not told)
+    oracle_faults = true       # the ECU is told the scenario's motor fault schedule (an oracle)
     [ecu.vehicle_set]          # the ECU's own overrides of its vehicle file
     mass.cg_height = 0.6
+    [ecu.link]                 # the command path ECU -> actuators: latency, jitter, loss (vehsim.link_model)
+    latency_ms = 5.0
 
 The scenario's ``vehicle_set`` changes the truth only, never the ECU: "the ECU believes
 m = 1412 kg while the car carries 1600 kg" is ``vehicle_set.mass.total = 1600`` (with
@@ -29,6 +32,7 @@ from vehsim.config import param
 from vehsim.ecu_api import Calibration, TyreData
 from vehsim.errors import ConfigError
 from vehsim.linear import pneumatic_trail
+from vehsim.link_model import LinkSpec
 from vehsim.paths import resolve_tyre
 from vehsim.tyre.magic_formula import (INDEX, MagicFormulaTyre, cornering_stiffness,
                                        effective_rolling_radius, longitudinal_slip_stiffness)
@@ -48,6 +52,9 @@ class EcuTable:
     road_mu: float | None = param(None, lo=0.05, hi=1.5,
                                   doc="the road friction the ECU is told (an oracle, for studies that separate "
                                       "friction estimation from control); plug-ins with an unbound mu input use it")
+    link: LinkSpec = LinkSpec()      # [ecu.link]: the command path's delay and loss (vehsim.link_model)
+    oracle_faults: bool = param(False, doc="the ECU is told the scenario's [[faults]] schedule (an oracle, for "
+                                           "studies that separate fault estimation from fault-tolerant control)")
 
 
 def scaled_mass(vehicle: VehicleSpec, scale: float) -> VehicleSpec:

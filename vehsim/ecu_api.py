@@ -265,12 +265,24 @@ class Calibration:
     where they came from (``sources``: human-readable, for metrics.json). ``road_mu``: the
     road friction the ECU was told (``[ecu] road_mu``, an oracle for studies that separate
     estimation from control), None when it was not told; :meth:`friction` is the one rule
-    plug-ins follow."""
+    plug-ins follow. ``motor_faults``: the motor fault schedule the ECU is told (``[ecu]
+    oracle_faults = true``, an oracle for studies that separate fault estimation from
+    fault-tolerant control; empty when not told): (time [s], wheel index, eta [-]) events,
+    :meth:`fault_factors` reads it."""
 
     vehicle: VehicleSpec
     tyre: TyreData
     sources: Mapping[str, str] = field(default_factory=dict)
     road_mu: float | None = None
+    motor_faults: tuple[tuple[float, int, float], ...] = ()
+
+    def fault_factors(self, t: float) -> np.ndarray:
+        """The fault factors (4,) [-] of the told schedule at time ``t`` [s] (1: healthy)."""
+        eta = np.ones(4)
+        for time, wheel, value in self.motor_faults:
+            if t >= time:
+                eta[wheel] = value
+        return eta
 
     def friction(self, estimate=None) -> np.ndarray:
         """The road friction under each wheel (4,) [-] a plug-in should use: its bound

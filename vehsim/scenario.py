@@ -24,6 +24,7 @@ a few have short names: ``duration``, ``seed``, ``vehicle``, ``road``, and ``spe
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import re
 from dataclasses import dataclass, field
@@ -406,6 +407,9 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     stack = resolve_stack(*stage_tables(f.estimators, f.controllers, f.estimator, f.controller, source),
                           stage_source, stack_file)
     calibration = load_calibration(f.ecu, f.vehicle, source, relative=lambda p: _relative(p, source))
+    if f.ecu.oracle_faults:
+        calibration = dataclasses.replace(calibration, motor_faults=tuple((x.time, x.wheel, x.eta) for x in faults),
+                                          sources=dict(calibration.sources) | {"motor_faults": "oracle"})
     scenario = Scenario(f, str(source or "<inline>"), vehicle, tyre, tyre_model, road, sensors, faults,
                         data, stack, calibration, calibration_of(vehicle, tyre))
     # unknown plug-ins, bad options or rates fail here, before anything runs

@@ -1,0 +1,1 @@
+"""Path-following controllers (ECU side)."""
