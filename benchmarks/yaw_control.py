@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 
 import numpy as np
 
@@ -31,7 +30,7 @@ from controllers.allocation.workload import (WorkloadQP, analytic_allocation, co
                                              workload_weights)
 from controllers.common.bicycle import BicycleModel
 from controllers.yaw.three_step import ThreeStepGains, three_step
-from vehsim.bench import update_cost
+from vehsim.bench import per_call, update_cost
 from vehsim.paths import SCENARIOS_DIR
 
 # label, scenario, overrides
@@ -57,14 +56,6 @@ def run_costs() -> list[dict]:
         rows.append({"run": label, "real_time_factor": round(float(res.metrics["real_time_factor"]["value"]), 2),
                      "per_update": {pid: update_cost(res, pid) for pid in res.ecu_timing}})
     return rows
-
-
-def per_call(fn, calls: int) -> float:
-    fn()
-    start = time.perf_counter()
-    for _ in range(calls):
-        fn()
-    return (time.perf_counter() - start) / calls * 1e6
 
 
 def kernel_costs(calls: int = 2000) -> dict:
