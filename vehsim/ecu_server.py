@@ -20,6 +20,7 @@ from __future__ import annotations
 import gc
 import json
 import os
+import signal
 import socket
 import sys
 import time
@@ -105,7 +106,10 @@ class EcuServer:
         return data, addr
 
     def _receive(self):
-        """The next datagram: busy-polled for ``SPIN_S``, then a blocking receive (POLL_S)."""
+        """The next datagram: in a real-time session busy-polled for ``SPIN_S`` first, then a
+        blocking receive (POLL_S)."""
+        if self.session is None or not self.session.realtime:
+            return self.sock.recvfrom(p.MAX_DATAGRAM)
         end = time.perf_counter() + SPIN_S
         self.sock.setblocking(False)
         try:
@@ -245,6 +249,11 @@ def bind(port: int) -> socket.socket:
 def serve(scenario, port: int = DEFAULT_PORT, *, once: bool = False, parent: int | None = None) -> int:
     """Run the server until Ctrl-C (or one session with ``once``); returns the exit code."""
     sock = bind(port)
+    # Ctrl-C and SIGTERM stop it cleanly even where it was started with SIGINT ignored (a
+    # background job of a non-interactive shell inherits that, and Python then installs no
+    # KeyboardInterrupt handler)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     print(f"vehsim ecu-serve: listening on 127.0.0.1:{sock.getsockname()[1]}", flush=True)
     try:
         EcuServer(scenario, sock, once=once, parent=parent).serve()
