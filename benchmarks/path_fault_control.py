@@ -30,7 +30,7 @@ import vehsim
 from controllers.allocation.fault_tolerant import FaultTolerantQP, effectiveness, objective, unconstrained_allocation
 from controllers.path.ltv_mpc import MpcBounds, MpcModel, MpcQP, MpcWeights, mpc_step
 from controllers.yaw.sosmc import DisturbanceObserver, SuperTwisting
-from vehsim.bench import per_call, update_cost
+from vehsim.bench import held_updates, per_call, tick_compute_us, update_cost
 from vehsim.paths import SCENARIOS_DIR
 
 RUNS = (("uncontrolled (dlc_72_mu0p3)", "dlc_72_mu0p3"), ("seed003_mpc", "dlc_72_mu0p3_mpc"),
@@ -39,16 +39,9 @@ RUNS = (("uncontrolled (dlc_72_mu0p3)", "dlc_72_mu0p3"), ("seed003_mpc", "dlc_72
 TICK = 0.01     # s: the stacks' rate (100 Hz)
 
 
-def held(x: np.ndarray) -> np.ndarray:
-    """One sample per update of a channel held between updates."""
-    return x[np.r_[True, np.diff(x) != 0] & np.isfinite(x)]
-
-
 def tick_compute(res) -> dict:
     """Summed compute time of every plug-in per ECU tick [us] (all run at 100 Hz)."""
-    t = res["t"]
-    at = np.flatnonzero(np.isclose(np.mod(t + 1e-9, TICK), 0.0, atol=1e-6))
-    total = sum(res[c][at] for c in res.channels if c.startswith("ecu.") and c.endswith(".compute_us"))
+    total = tick_compute_us(res, TICK)
     return {"mean_us": round(float(np.mean(total))), "p99_us": round(float(np.percentile(total, 99))),
             "max_us": round(float(np.max(total))),
             "margin_to_10ms_at_p99": round(1.0 - float(np.percentile(total, 99)) / (TICK * 1e6), 2)}
@@ -63,7 +56,7 @@ def run_costs() -> list[dict]:
         row = {"run": label, "real_time_factor": round(float(res.metrics["real_time_factor"]["value"]), 2),
                "per_update": {pid: update_cost(res, pid) for pid in res.ecu_timing}}
         if "ecu.mpc.compute_us" in res.channels:
-            solve = held(res["ecu.mpc.compute_us"])
+            solve = held_updates(res["ecu.mpc.compute_us"])
             row["mpc_solve_us"] = {"mean": round(float(np.mean(solve))), "p99": round(float(np.percentile(solve, 99)))}
             row["ecu_tick"] = tick_compute(res)
         rows.append(row)

@@ -39,6 +39,7 @@ import numpy as np
 import vehsim
 from vehsim.metrics import chattering_index
 from vehsim.output import markdown_table
+from vehsim.bench import held_updates, tick_compute_us
 from vehsim.paths import SCENARIOS_DIR
 from vehsim.study import compare
 
@@ -70,12 +71,6 @@ def run(where: Path, name: str, overrides: dict, **kw):
     """One run of scenario ``name`` into ``where`` (written: metrics.json, timeseries, run.rrd)."""
     scenario = vehsim.load_scenario(SCENARIOS_DIR / f"{name}.toml", **overrides)
     return vehsim.run(scenario, where, **kw)
-
-
-def held_updates(x: np.ndarray) -> np.ndarray:
-    """The samples of a channel held between a plug-in's updates, one per change."""
-    keep = np.r_[True, np.diff(x) != 0] & np.isfinite(x)
-    return x[keep]
 
 
 def row_of(case: str, config: str, faults: str, fault_time: float, res) -> dict:
@@ -302,7 +297,8 @@ def controller_in_the_loop(out: Path) -> dict:
     # real time is at the mercy of the machine (a shared 2-vCPU VM here): three runs, each reported
     realtime = [run(out / "chil" / f"udp_realtime_{i}", name, {}, ecu="udp", ecu_options=RemoteOptions(realtime=True))
                 for i in range(1, 4)]
-    tick = tick_compute_us(local)
+    total = tick_compute_us(local, 0.01)
+    tick = {"mean": float(np.mean(total)), "p99": float(np.percentile(total, 99)), "max": float(np.max(total))}
     return {"lock-step over UDP vs in process": f"{len(compared) - len(differ)} of {len(compared)} channels "
                                                 f"bit-identical" + (f"; differ: {differ[:5]}" if differ else ""),
             "lock-step round trip per frame [us]": _rtt_text(udp.metrics.get("ecu_link", {})),
@@ -320,18 +316,8 @@ def _realtime_text(res) -> str:
             f", round trip p99 {link.get('rtt_us', {}).get('p99', math.nan) / 1e3:.1f} ms")
 
 
-def tick_compute_us(res) -> dict:
-    """The summed compute time of every ECU plug-in per 100 Hz tick [us] (each plug-in's
-    channel is held between its updates; sampled at the ticks, where all of them updated)."""
-    t = res["t"]
-    at = np.flatnonzero(np.isclose(np.mod(t + 1e-9, 0.01), 0.0, atol=1e-6))
-    total = sum(res[c][at] for c in res.channels if c.startswith("ecu.") and c.endswith(".compute_us"))
-    return {"mean": float(np.mean(total)), "p99": float(np.percentile(total, 99)), "max": float(np.max(total))}
-
-
 def _rtt_text(link: dict) -> str:
-    rtt = link.get("round_trip_us") or link.get("rtt_us") or {}
-    return ", ".join(f"{k} {v:.0f}" for k, v in rtt.items() if isinstance(v, (int, float))) or json.dumps(link)[:200]
+    return ", ".join(f"{k} {v:.0f}" for k, v in link.get("rtt_us", {}).items())
 
 
 def chil_text(chil: dict) -> str:

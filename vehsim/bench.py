@@ -121,13 +121,25 @@ def per_call(fn, calls: int) -> float:
     return (time.perf_counter() - start) / calls * 1e6
 
 
+def held_updates(x: np.ndarray) -> np.ndarray:
+    """The samples of a channel held between a plug-in's updates: one per change."""
+    return x[np.r_[True, np.diff(x) != 0] & np.isfinite(x)]
+
+
+def tick_compute_us(res, period: float) -> np.ndarray:
+    """The summed compute time of every ECU plug-in at each tick of ``period`` [s] in run
+    ``res`` [us] (each plug-in's channel is held between its updates: sampled at the ticks,
+    where plug-ins at that rate all updated)."""
+    t = res["t"]
+    at = np.flatnonzero(np.isclose(np.mod(t + 1e-9, period), 0.0, atol=1e-6))
+    return sum(res[c][at] for c in res.channels if c.startswith("ecu.") and c.endswith(".compute_us"))
+
+
 def update_cost(res, pid: str) -> dict:
     """ECU plug-in ``pid``'s compute time per update in run ``res`` [us]: the median over its
     updates (the recorded ``ecu.<pid>.compute_us`` is held between them: one sample per change)
     and the mean of the run's own count, and its rate [Hz]."""
-    us = res[f"ecu.{pid}.compute_us"]
-    first = np.flatnonzero(np.r_[True, np.diff(us) != 0] & np.isfinite(us))
-    return {"median_us": round(float(np.median(us[first])), 1),
+    return {"median_us": round(float(np.median(held_updates(res[f"ecu.{pid}.compute_us"]))), 1),
             "mean_us": round(res.ecu_timing[pid]["compute_us_mean"], 1),
             "rate_hz": res.ecu_timing[pid]["rate_hz"]}
 

@@ -176,7 +176,6 @@ class FaultTolerantAllocation:
         fyf, fyr = inputs.get("fy_front"), inputs.get("fy_rear")
         if fyf is None or fyr is None or not (np.isfinite(fyf) and np.isfinite(fyr)):
             return peak
-        share = np.array([fz[0], fz[1], fz[2], fz[3]]) / np.maximum(
-            np.array([fz[0] + fz[1]] * 2 + [fz[2] + fz[3]] * 2), 1e-3)
+        share = fz / np.maximum(np.repeat([fz[0] + fz[1], fz[2] + fz[3]], 2), 1e-3)
         fy = share * np.array([fyf, fyf, fyr, fyr])
         return np.sqrt(np.maximum(peak ** 2 - fy ** 2, 0.0))

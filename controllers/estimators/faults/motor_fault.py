@@ -75,9 +75,8 @@ class MotorFaultEstimator:
         self._detected = math.nan
 
     def update(self, t, sensors, inputs, last_command):
-        command = [torque_envelope(float(c), float(w), self._motor)
-                   for c, w in zip(last_command.torque, sensors.wheel_speed)]
-        command = np.asarray(command)
+        command = np.array([torque_envelope(float(c), float(w), self._motor)
+                            for c, w in zip(last_command.torque, sensors.wheel_speed)])
         e = self._a_report * self._expected + (1.0 - self._a_report) * command
         self._expected = self._a * self._expected + (1.0 - self._a) * command
         m = sensors.motor_torque

@@ -94,8 +94,7 @@ class KinematicSideslip:
             return math.nan
         o, kf = self.options, self._kf
         kf.x, kf.P = past[0][1].copy(), past[0][2].copy()
-        for _, _, _, u in past[:1]:
-            kf.predict(u=u)
+        kf.predict(u=past[0][3])                        # to the update the fix measured at
         z = -math.sin(g.heading) * g.vx + math.cos(g.heading) * g.vy
         r_var = o.gnss_velocity_noise ** 2 + (v * o.gnss_heading_noise) ** 2
         innovation = (z - kf.x[VY, 0]) / math.sqrt(kf.P[VY, VY] + r_var)
