@@ -138,10 +138,11 @@ def stopping_distance(t: np.ndarray, x: np.ndarray, y: np.ndarray, speed: np.nda
     t_stop = first_crossing(t, speed, v_stop, t_from=t_brake, rising=False)
     if not np.isfinite(t_stop):
         return _metric(np.nan, "m")
-    return _metric(_path_length(t, x, y, t_brake, t_stop), "m")
+    return _metric(path_length(t, x, y, t_brake, t_stop), "m")
 
 
-def _path_length(t, x, y, t0, t1) -> float:
+def path_length(t, x, y, t0: float, t1: float) -> float:
+    """Path length [m] of the CG from t0 to t1 (interpolated at both ends)."""
     t = np.asarray(t, dtype=float)
     inner = (t > t0) & (t < t1)
     px = np.concatenate([[np.interp(t0, t, x)], np.asarray(x)[inner], [np.interp(t1, t, x)]])
@@ -167,6 +168,39 @@ def braking_deviation(t: np.ndarray, x: np.ndarray, y: np.ndarray, yaw: np.ndarr
     lateral = -np.sin(psi0) * (x1 - x0) + np.cos(psi0) * (y1 - y0)
     return {"lateral_deviation": _metric(lateral, "m"),
             "heading_change": _metric(psi1 - psi0, "rad")}
+
+
+def peak_slip(t: np.ndarray, kappa: np.ndarray, t_from: float, t_to: float | None = None) -> dict[str, dict]:
+    """Peak |longitudinal slip| [-] of the wheels from ``t_from`` to ``t_to`` (default the end):
+    ``kappa`` (n, 4), the ISO slip of each wheel (fl fr rl rr). ``peak_slip`` over the four
+    wheels, ``peak_slip_<w>`` signed (the slip of largest magnitude, - braking)."""
+    t = np.asarray(t, dtype=float)
+    k = np.asarray(kappa, dtype=float)
+    on = (t >= t_from) & (t <= (t[-1] if t_to is None else t_to)) & np.all(np.isfinite(k), axis=1)
+    if not np.any(on):
+        return {"peak_slip": _metric(np.nan, "-")}
+    k = k[on]
+    at = np.argmax(np.abs(k), axis=0)
+    signed = k[at, np.arange(k.shape[1])]
+    out = {"peak_slip": _metric(float(np.max(np.abs(signed))), "-")}
+    out |= {f"peak_slip_{w}": _metric(s, "-") for w, s in zip(("fl", "fr", "rl", "rr"), signed)}
+    return out
+
+
+def traction_efficiency(t: np.ndarray, fx: np.ndarray, fz: np.ndarray, mu: np.ndarray,
+                        wheels: np.ndarray, t_from: float, t_to: float) -> dict:
+    """Mean over [t_from, t_to] of sum |Fx| / sum (mu Fz) over the ``wheels`` (bool (4,)) [-]:
+    the share of the road's friction the tyres turn into longitudinal force (1 = every tyre at
+    mu Fz; a Magic Formula tyre peaks at about its D / Fz times mu)."""
+    t = np.asarray(t, dtype=float)
+    on = (t >= t_from) & (t <= t_to)
+    w = np.asarray(wheels, bool)
+    if not np.any(on) or not np.any(w):
+        return _metric(np.nan, "-")
+    used = np.abs(np.asarray(fx)[on][:, w]).sum(axis=1)
+    available = (np.asarray(mu)[on][:, w] * np.asarray(fz)[on][:, w]).sum(axis=1)
+    ok = available > 1.0
+    return _metric(float(np.mean(used[ok] / available[ok])) if np.any(ok) else np.nan, "-")
 
 
 def yaw_rate_error(yaw_rate: np.ndarray, reference: np.ndarray,

@@ -195,13 +195,16 @@ class ManoeuvreTable:
     the peak of driver.steering_wheel_angle); lane_change (cone hits, path deviation, pass/fail
     from ``[track]`` when there is one); braking (stopping distance, lateral deviation and
     heading change from ``t_brake``, default the first instant the driver brakes or
-    demands negative torque); steady_state_circular (ISO 4138 understeer gradient fitted
+    demands negative torque; with the wheel-slip metrics of a launch); launch (time and
+    distance from ``t_start``, default the first positive torque demand, to ``v_target``;
+    peak slip from ``t_start`` + ``slip_settle``, traction efficiency, lateral deviation and
+    heading change at the end); steady_state_circular (ISO 4138 understeer gradient fitted
     over ``ay_min`` <= |ay| <= ``ay_max`` from ``t_settle``; ay_min < ay_max, and the
     samples must span at least half of that range, else ``manoeuvre.error`` says why).
     """
 
     kind: str = param("none", choices=("none", "step_steer", "sine_with_dwell", "lane_change",
-                                       "braking", "steady_state_circular"))
+                                       "braking", "launch", "steady_state_circular"))
     steady_window: float = param(1.0, unit="s", lo=0.01, hi=100.0, doc="step_steer")
     a_deg: float | None = param(None, unit="deg", lo=0.0, lo_open=True, hi=360.0,
                                 doc="sine_with_dwell: A, steering-wheel angle at 0.3 g")
@@ -210,6 +213,14 @@ class ManoeuvreTable:
                                    "(default: the vehicle's mass)")
     t_brake: float | None = param(None, unit="s", lo=0.0, doc="braking: start of braking")
     v_stop: float = param(0.1, unit="m/s", lo=0.0, lo_open=True, hi=10.0, doc="braking: stop speed")
+    t_start: float | None = param(None, unit="s", lo=0.0, doc="launch: start of the launch")
+    v_target: float = param(50.0 / 3.6, unit="m/s", lo=0.1, hi=100.0,
+                            doc="launch: the speed timed (default 50 km/h)")
+    slip_settle: float = param(0.3, unit="s", lo=0.0, hi=100.0,
+                               doc="braking, launch: peak slip counted from this long after the start")
+    slip_speed_floor: float = param(2.0, unit="m/s", lo=0.0, hi=50.0,
+                                    doc="braking: peak slip counted while the car is faster (ABS "
+                                        "hands over at walking pace, where the ISO slip is ill-conditioned)")
     ay_max: float = param(4.0, unit="m/s^2", lo=0.1, hi=20.0,
                           doc="steady_state_circular: upper end of the linear range fitted")
     ay_min: float = param(0.5, unit="m/s^2", lo=0.0, hi=20.0,

@@ -8,7 +8,11 @@ Groups: ``imu`` (specific force and angular rate at the IMU mount, IMU frame), `
 (optional encoder: counts per revolution over the sample period set the quantum),
 ``steer`` (road-wheel angles), ``motor_torque``, ``brake_pressure``, and optional ``gnss``
 (position, velocity, heading; 10 Hz by default). The ``ideal`` preset has no noise, bias,
-latency or quantisation and samples every group at 1 kHz.
+latency or quantisation and samples every group at 1 kHz. ``production`` is a production
+car's CAN view (100 Hz); ``production_drive`` is the same with the wheel speed and torque an
+in-wheel drive reports to a traction ECU: 1 kHz, 1 ms latency, the rotor position sensor's
+16384 counts per revolution (a 14-bit resolver), whose counting over 1 ms quantises the wheel
+speed to 0.38 rad/s (the quantisation slip estimators and controllers must live with).
 """
 
 from __future__ import annotations
@@ -50,7 +54,7 @@ class GnssSpec:
 
 @dataclass(frozen=True, kw_only=True)
 class SensorSuiteSpec:
-    preset: str = param("ideal", choices=("ideal", "production"))
+    preset: str = param("ideal", choices=("ideal", "production", "production_drive"))
     imu_position: tuple[float, float, float] = param((0.0, 0.0, 0.0), unit="m",
                                                      doc="IMU mount in the chassis frame from the CG")
     accel: SensorSpec = SensorSpec()
@@ -75,11 +79,21 @@ PRODUCTION = {
 }
 
 
+# The in-wheel drives' own signals to a traction ECU (module notes); the rest as PRODUCTION.
+PRODUCTION_DRIVE = PRODUCTION | {
+    "wheel_speed": {"rate_hz": 1000.0, "noise": 0.05, "latency": 0.001, "counts_per_rev": 16384},
+    "motor_torque": {"rate_hz": 1000.0, "noise": 2.0, "latency": 0.001},
+}
+PRESETS = {"production": PRODUCTION, "production_drive": PRODUCTION_DRIVE}
+
+
 def load_sensor_spec(cfg: dict, source=None, where: str = "sensors") -> SensorSuiteSpec:
-    """Build the suite spec; a ``production`` preset fills what the table does not set."""
-    preset = cfg.get("preset", "ideal")
-    if preset == "production":
-        merged = {k: dict(v) for k, v in PRODUCTION.items()}
+    """Build the suite spec; a ``production`` or ``production_drive`` preset fills what the
+    table does not set."""
+    name = cfg.get("preset", "ideal")
+    preset = PRESETS.get(name) if isinstance(name, str) else None   # anything else: from_mapping says why
+    if preset is not None:
+        merged = {k: dict(v) for k, v in preset.items()}
         for k, v in cfg.items():
             merged[k] = {**merged.get(k, {}), **v} if isinstance(v, dict) and k in merged else v
         cfg = merged

@@ -197,10 +197,57 @@ def _braking(scenario, ch, out):
     t_stop = mx.first_crossing(t, ch["speed"], m.v_stop, t_from=t_brake, rising=False)
     metrics["t_stop"] = {"value": t_stop, "unit": "s"}
     metrics |= mx.braking_deviation(t, x, y, yaw, t_brake, t_stop if np.isfinite(t_stop) else None)
+    t_end = t_stop if np.isfinite(t_stop) else float(t[-1])
+    t_slow = mx.first_crossing(t, ch["speed"], m.slip_speed_floor, t_from=t_brake, rising=False)
+    t_slip_end = min(t_end, t_slow) if np.isfinite(t_slow) else t_end
+    metrics |= _wheel_slip_metrics(ch, t_brake + m.slip_settle, t_brake, t_end, np.ones(4, bool), t_slip_end)
     return metrics, {}
+
+
+def _wheels(ch: dict, quantity: str) -> np.ndarray:
+    """(n, 4) of ``<quantity>_fl fr rl rr``."""
+    return np.stack([ch[f"{quantity}_{w}"] for w in ("fl", "fr", "rl", "rr")], axis=1)
+
+
+def _wheel_slip_metrics(ch: dict, t_settled: float, t0: float, t1: float, wheels: np.ndarray,
+                        t_slip_end: float | None = None) -> dict:
+    """Peak slip from ``t_settled`` to ``t_slip_end`` (default ``t1``), traction efficiency of
+    ``wheels`` over [t0, t1]. The slip's first moments (a wheel spinning up on a car at rest has
+    an ISO slip without bound) are the controller's reaction time, so the peak is counted after
+    them."""
+    t = ch["t"]
+    out = mx.peak_slip(t, _wheels(ch, "kappa"), t_settled, t1 if t_slip_end is None else t_slip_end)
+    out["traction_efficiency"] = mx.traction_efficiency(
+        t, _wheels(ch, "fx"), _wheels(ch, "fz"), _wheels(ch, "mu_road"), wheels, t0, t1)
+    return out
+
+
+def _launch(scenario, ch, out):
+    """Time and distance from the launch to ``v_target``, wheel-slip metrics of the driven
+    wheels until then (or the end of the record), lateral deviation and heading change."""
+    m = scenario.file.manoeuvre
+    t, x, y = ch["t"], ch["x"], ch["y"]
+    t_start = m.t_start
+    if t_start is None:
+        on = np.nonzero(np.nan_to_num(ch.get("driver.torque", np.zeros_like(t))) > 0.0)[0]
+        if on.size == 0:
+            raise ValueError("no launch found (no positive torque demand); set manoeuvre.t_start")
+        t_start = float(t[on[0]])
+    t_target = mx.first_crossing(t, ch["speed"], m.v_target, t_from=t_start)
+    reached = bool(np.isfinite(t_target))
+    t_end = t_target if reached else float(t[-1])
+    metrics = {"t_start": {"value": t_start, "unit": "s"},
+               "time_to_target_speed": {"value": t_target - t_start if reached else np.nan, "unit": "s"},
+               "distance_to_target_speed": {
+                   "value": mx.path_length(t, x, y, t_start, t_target) if reached else np.nan, "unit": "m"},
+               "target_speed": {"value": m.v_target, "unit": "m/s"}}
+    metrics |= mx.braking_deviation(t, x, y, ch["yaw"], t_start)
+    metrics |= _wheel_slip_metrics(ch, t_start + m.slip_settle, t_start, t_end,
+                                   scenario.vehicle.motor.wheel_mask > 0)
+    return metrics, {"reached_target_speed": reached}
 
 
 # manoeuvre kind -> (scenario, channels, metrics so far) -> (its metrics, its info)
 _BY_KIND = {"step_steer": _step_steer, "sine_with_dwell": _sine_with_dwell,
             "steady_state_circular": _steady_state_circular, "lane_change": _lane_change,
-            "braking": _braking}
+            "braking": _braking, "launch": _launch}
