@@ -12,6 +12,21 @@ import numpy as np
 from vehsim.ecu_api import ActuatorCommand, DriverDemand, PluginContext, RateOptions
 
 
+def driver_command(demand: DriverDemand, share: np.ndarray, steering_ratio: float) -> ActuatorCommand:
+    """The pass-through's command for ``demand``: the torque [N m] by ``share`` (4,) of the
+    driven wheels, the brake pressure [bar] to all four, the front road-wheel angle = steering-
+    wheel angle / ``steering_ratio``. Layers that accept a DriverDemand directly (the
+    traction controllers) start from it, saving a layer per tick."""
+    return ActuatorCommand(torque=demand.torque * share, brake_pressure=np.full(4, demand.brake_pressure),
+                           steer_front=demand.steering_wheel_angle / steering_ratio, steer_rear=0.0)
+
+
+def driven_share(ctx: PluginContext) -> np.ndarray:
+    """Each wheel's share of the torque demand (4,): equal over the driven wheels."""
+    driven = ctx.vehicle.motor.wheel_mask
+    return driven / driven.sum()
+
+
 class PassThrough:
     """The driver's demand to the actuators unchanged: the uncontrolled car."""
 
@@ -27,12 +42,8 @@ class PassThrough:
         self._ratio = 16.0
 
     def reset(self, ctx: PluginContext) -> None:
-        driven = ctx.vehicle.motor.wheel_mask
-        self._share = driven / driven.sum()
+        self._share = driven_share(ctx)
         self._ratio = ctx.vehicle.steering.ratio
 
     def update(self, t, sensors, inputs, upstream: DriverDemand, demand: DriverDemand):
-        return ActuatorCommand(torque=upstream.torque * self._share,
-                               brake_pressure=np.full(4, upstream.brake_pressure),
-                               steer_front=upstream.steering_wheel_angle / self._ratio,
-                               steer_rear=0.0), {}
+        return driver_command(upstream, self._share, self._ratio), {}
