@@ -13,6 +13,7 @@
     vehsim bench [--json] [--scenario S] [--duration S] [--ecu-scenario S] [--no-ecu]
     vehsim validate [--out DIR] [--quick]
     vehsim sweep SCENARIO --grid key.path=v1,v2 [--grid ...] [--jobs N] [--out DIR]
+    vehsim sweep SCENARIO --sample key.path=uniform:LO:HI [--sample ...] --samples N --seed S
     vehsim compare RUN_DIR... [--out DIR]
     vehsim search-speed SCENARIO --lo KPH --hi KPH [--tol KPH] [--out DIR] [--set ...] [--quiet]
     vehsim fmvss126 [--vehicle V] [--out DIR] [--directions both|left|right] [--sis-repeats N]
@@ -265,12 +266,21 @@ def cmd_bench(args) -> int:
 
 
 def cmd_sweep(args) -> int:
+    from vehsim.sampling import draw_points, parse_sample
     from vehsim.study import parse_grid, sweep
 
     path = resolve_scenario(args.scenario)
-    grid = parse_grid(args.grid, _value)
+    grid = parse_grid(args.grid or [], _value)
+    if not grid and not args.sample:
+        raise ConfigError("vehsim sweep", "--grid", None, "give at least one --grid or --sample")
+    if args.samples is not None and not args.sample:
+        raise ConfigError("vehsim sweep", "--samples", args.samples, "needs at least one --sample KEY=KIND:ARGS")
+    samples = None
+    if args.sample:
+        samples = draw_points([parse_sample(s, _value) for s in args.sample],
+                              100 if args.samples is None else args.samples, args.seed)
     rows = sweep(path, grid, Path(args.out or Path("runs") / f"sweep_{path.stem}"), jobs=args.jobs,
-                 progress=not args.quiet and sys.stderr.isatty())
+                 progress=not args.quiet and sys.stderr.isatty(), samples=samples)
     failed = [r for r in rows if r["status"] != "ok"]
     if not args.quiet:
         print(f"{len(rows)} runs, {len(failed)} failed; summary in {Path(rows[0]['run_dir']).parent}/summary.csv")
@@ -407,8 +417,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("sweep", help="run a grid of scenario variants, with a summary table")
     s.add_argument("scenario")
-    s.add_argument("--grid", action="append", required=True, metavar="KEY.PATH=V1,V2,...",
+    s.add_argument("--grid", action="append", metavar="KEY.PATH=V1,V2,...",
                    help="values of one field (repeatable: the grid is their product)")
+    s.add_argument("--sample", action="append", metavar="KEY.PATH=KIND:ARGS",
+                   help="a sampled field: uniform:LO:HI, normal:MEAN:SD, integer:LO:HI, choice:A,B,C (repeatable)")
+    s.add_argument("--samples", type=int, help="Monte Carlo samples (default 100 with --sample)")
+    s.add_argument("--seed", type=int, default=0, help="the samples' seed (default 0)")
     s.add_argument("--jobs", type=int, default=1, help="parallel processes")
     s.add_argument("--out", help="directory (default runs/sweep_<scenario>)")
     s.add_argument("--quiet", action="store_true")

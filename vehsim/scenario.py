@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from vehsim.actuators import FaultEvent
-from vehsim.calibration import EcuTable, calibration_of, load_calibration
+from vehsim.calibration import EcuTable, calibration_of, load_calibration, scaled_mass
 from vehsim.config import check_depth, field_path, from_mapping, load_toml, param, set_path
 from vehsim.ecu_api import Calibration, Track
 from vehsim.ecu_config import (StackSpec, StageSpec, expand_stack, resolve_stack, validate_plugin,
@@ -267,6 +267,12 @@ class ScenarioFile:
     description: str = ""
     vehicle: str
     vehicle_set: dict = field(default_factory=dict)
+    # at least 1: a payload; below 1 the scaled inertias of seed000_ev's body break MuJoCo's
+    # A + B >= C (its sprung yaw inertia is the total's less the corners', which do not scale)
+    mass_scale: float = param(1.0, lo=1.0, hi=2.0,
+                              doc="the car's mass = mass_scale x its vehicle file's (after vehicle_set): "
+                                  "payload on the body, sprung mass and body inertias scaled with it "
+                                  "(the car, never the ECU: that is ecu.mass_scale)")
     tyre: TyreChoice = TyreChoice()
     road: Any = "dry_asphalt"
     duration: float = param(unit="s", lo=0.001, hi=36000.0)
@@ -385,7 +391,8 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     f = from_mapping(ScenarioFile, data, source)
     if "driver" in data and "name" not in data["driver"]:
         raise ConfigError(source, "driver.name", None, "required field is missing")
-    vehicle = load_vehicle(_relative(f.vehicle, source), f.vehicle_set, source, "vehicle_set")
+    vehicle = scaled_mass(load_vehicle(_relative(f.vehicle, source), f.vehicle_set, source, "vehicle_set"),
+                          f.mass_scale)
     tyre_name = f.tyre.file or vehicle.wheel.tyre
     tyre = MagicFormulaTyre.from_tir(resolve_tyre(_relative(tyre_name, source) if f.tyre.file else tyre_name,
                                                   source))

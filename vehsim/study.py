@@ -1,4 +1,5 @@
-"""Studies over runs: ``vehsim sweep`` (a grid of scenario variants in parallel) and
+"""Studies over runs: ``vehsim sweep`` (a grid of scenario variants, and Monte Carlo samples of
+any field, :mod:`vehsim.sampling`, in parallel) and
 ``vehsim compare`` (a metrics table and overlay plots of finished runs).
 
 A run directory is what :func:`vehsim.run` writes: ``timeseries.parquet``, ``metrics.json``,
@@ -37,6 +38,7 @@ STUDY_RRD = "study.rrd"
 MAX_JOBS = 256      # sweep processes
 MAX_POINTS = 10000  # grid points of one sweep
 STUDY_RATE_HZ = 200.0  # Hz, samples per second kept in study.rrd (as a run's rrd_rate_hz)
+MAX_DISTRIBUTION_PLOTS = 12  # histograms in a Monte Carlo sweep's distributions.png
 
 
 # ---- sweep ------------------------------------------------------------------------------------
@@ -76,21 +78,29 @@ def _run_point(scenario_path: str, point: dict[str, Any], out: str) -> dict[str,
 
 
 def sweep(scenario_path: Path, grid: dict[str, list[Any]], out_dir: Path, jobs: int = 1,
-          progress: bool = True) -> list[dict[str, Any]]:
+          progress: bool = True, samples: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Run every combination of the grid (one run directory each) and write the summary
     table ``summary.csv`` and ``summary.parquet`` in ``out_dir``. Returns the rows.
-    ``jobs``: parallel processes, 1 to :data:`MAX_JOBS`; at most :data:`MAX_POINTS` points."""
+    ``samples``: Monte Carlo points (:func:`vehsim.sampling.draw_points`), each run at every
+    grid point (the same draws at each: common random numbers); then ``summary_stats.csv``
+    and ``distributions.png`` give the metrics' distributions over the ok runs, and a sample
+    the scenario rejects is a failed row, not an error. ``jobs``: parallel processes, 1 to
+    :data:`MAX_JOBS`; at most :data:`MAX_POINTS` points."""
     if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= MAX_JOBS:
         raise ConfigError("vehsim sweep", "--jobs", jobs, f"allowed [1, {MAX_JOBS}] (parallel processes)")
-    size = math.prod(len(v) for v in grid.values())
+    size = math.prod(len(v) for v in grid.values()) * len(samples or [{}])
     if size > MAX_POINTS:
         raise ConfigError("vehsim sweep", "--grid", f"{size} points", f"at most {MAX_POINTS} points")
-    # Validate every point before anything runs (bad input: a clear error, nothing lost).
-    points = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
-    for point in points:
+    # Validate every grid point before anything runs (bad input: a clear error, nothing lost).
+    grid_points = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
+    for point in grid_points:
         load_scenario(scenario_path, point)
+    points = [g | s for g in grid_points for s in (samples or [{}])]
     out_dir.mkdir(parents=True, exist_ok=True)
-    dirs = [str(out_dir / f"{i:03d}_{_label(p)}") for i, p in enumerate(points)]
+    per_grid = len(samples or [{}])
+    dirs = [str(out_dir / (f"{i:03d}_{_label(p)}" if not samples else
+                           f"{i:04d}_{_label(grid_points[i // per_grid]) if grid else 'sample'}"))
+            for i, p in enumerate(points)]
     rows: list[dict[str, Any] | None] = [None] * len(points)
     bar = None
     if progress:
@@ -113,10 +123,52 @@ def sweep(scenario_path: Path, grid: dict[str, list[Any]], out_dir: Path, jobs: 
         bar.close()
     done = [r for r in rows if r is not None]
     _write_table(out_dir / "summary", done)
+    if samples:
+        _write_distributions(out_dir, done)
     recorded = [Path(d) for d in dirs if (Path(d) / "timeseries.parquet").is_file()]
     if recorded:
         write_study_rrd(recorded, out_dir / STUDY_RRD)
     return done
+
+
+def _write_distributions(out_dir: Path, rows: list[dict[str, Any]]) -> None:
+    """``summary_stats.csv`` (each metric's distribution over the ok runs, and the failed
+    count) and ``distributions.png`` (histograms of the metrics that vary, first
+    :data:`MAX_DISTRIBUTION_PLOTS`)."""
+    from vehsim.sampling import distribution_stats
+
+    stats = distribution_stats(rows)
+    failed = sum(r.get("status") != "ok" for r in rows)
+    with (out_dir / "summary_stats.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["metric", "n", "mean", "sd", "min", "p5", "p50", "p95", "max"])
+        w.writeheader()
+        w.writerows(stats)
+        w.writerow({"metric": "failed samples", "n": failed})
+    # what the samples change: not the wall-clock timings, not round-off around zero
+    varying = [s for s in stats if not s["metric"].startswith("ecu_")
+               and s["max"] - s["min"] > 1e-6 * max(abs(s["max"]), abs(s["min"]), 1e-3)][:MAX_DISTRIBUTION_PLOTS]
+    if not varying:
+        return
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in rows if r.get("status") == "ok"]
+    cols = 3 if len(varying) > 2 else len(varying)
+    nrows = -(-len(varying) // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.0 * nrows), squeeze=False)
+    for ax, s in zip(axes.flat, varying):
+        x = [r[s["metric"]] for r in ok if isinstance(r.get(s["metric"]), (int, float))]
+        ax.hist(x, bins=min(30, max(5, len(x) // 10)), color="tab:blue", alpha=0.8)
+        ax.axvline(s["p50"], color="black", lw=1.0)
+        ax.set_title(s["metric"], fontsize=9)
+        ax.set_ylabel("runs")
+    for ax in list(axes.flat)[len(varying):]:
+        ax.axis("off")
+    fig.suptitle(f"{len(ok)} ok runs, {len(rows) - len(ok)} failed; line: median", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out_dir / "distributions.png", dpi=110)
+    plt.close(fig)
 
 
 def _write_table(stem: Path, rows: list[dict[str, Any]]) -> None:
