@@ -53,8 +53,6 @@ CARS = ("seed000_ev", "nissan_leaf")
 TRACTION = (("uncontrolled", None), ("MTTE", "traction_mtte"), ("MFC", "traction_mfc"),
             ("slip control", "traction_slip"))
 BRAKING = (("locked", None), ("threshold ABS", "abs_threshold"), ("slip ABS", "abs_slip"))
-SLIP_TOLERANCE = 0.05       # the target: peak slip within 0.05 of the optimum slip
-BOUND_TOLERANCE = 0.10      # within 10 % of the friction-limited launch / ideal stop
 # An in-wheel motor that can spin a wheel on dry asphalt: neither car's own can (seed000_ev's
 # 4 x 400 N m is 0.36 g, the Leaf's 2.2 kN m on the front axle is about its grip at mu 1);
 # 1250 N m is Protean's Pd18 published peak. Given to the plant and the ECU alike.

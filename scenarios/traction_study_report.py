@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 import vehsim
+from vehsim.derived import wheel_slip_ratio
 from vehsim.output import markdown_table
 from vehsim.paths import SCENARIOS_DIR
 from vehsim.vehicle import load_vehicle
@@ -116,22 +117,14 @@ def estimator_runs(out: Path) -> list[dict]:
     return rows
 
 
-def _truth_slip(res, i: int) -> np.ndarray:
-    """Eq 2.15 of the plant's wheel i: omega re against the wheel centre's speed vx - r y_i."""
-    w = WHEELS[i]
-    rim = res[f"omega_{w}"] * res[f"re_{w}"]
-    ground = res["vx"] - res["yaw_rate"] * WHEEL_Y[i]
-    return (rim - ground) / np.maximum(np.maximum(np.abs(rim), np.abs(ground)), 0.1)
-
-
 def _estimate_errors(res) -> dict:
     """In eq 2.15's bounded form (the ISO slip of a spinning wheel is unbounded): RMS of
     estimate - truth while spinning (0.1-0.5 s), and after re-adhesion (from 2.5 s) the RMS
     and the mean |error| of the last 0.5 s (the offset, still growing)."""
     t = res["t"]
     spin, late, end = (t >= 0.1) & (t < 0.5), t >= 2.5, t >= 3.5
-    err = np.stack([res[f"est.sre.slip_{w}"] - _truth_slip(res, i) for i, w in enumerate(WHEELS)], axis=1)
-    truth = np.stack([_truth_slip(res, i) for i in range(4)], axis=1)
+    truth = wheel_slip_ratio(res.channels, WHEEL_Y)
+    err = np.stack([res[f"est.sre.slip_{w}"] for w in WHEELS], axis=1) - truth
     return {"rms_while_spinning": float(np.sqrt(np.mean(err[spin] ** 2))),
             "rms_after_readhesion": float(np.sqrt(np.mean(err[late] ** 2))),
             "offset_last_0p5s": float(np.mean(np.abs(err[end]))),

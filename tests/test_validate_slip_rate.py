@@ -51,10 +51,11 @@ from functools import cache
 
 import numpy as np
 import pytest
+from conftest import plugin_context
 
 import vehsim
-from conftest import plugin_context
 from controllers.estimators.slip_rate import SlipRateEstimator, SlipRateOptions
+from vehsim.derived import wheel_slip_ratio
 from vehsim.ecu_api import NO_INPUTS, ActuatorCommand, PluginContext, SensorFrame
 
 BURCKHARDT = {"dry": (1.2801, 23.99, 0.52), "snow": (0.1946, 94.129, 0.0646), "ice": (0.05, 306.39, 0.0)}
@@ -229,12 +230,9 @@ def _full_car(tmp_path, name, **fields):
 
 
 def _truth_slip(res, i: int) -> np.ndarray:
-    """Eq 2.15 of the plant's wheel i: omega re against the wheel centre's speed vx - r y_i
-    (no steer; the car yaws on ice as the wheels spin unequally)."""
-    w = WHEELS[i]
-    rim = res[f"omega_{w}"] * res[f"re_{w}"]
-    ground = res["vx"] - res["yaw_rate"] * CTX.calibration.wheel_xy[i, 1]
-    return (rim - ground) / np.maximum(np.maximum(np.abs(rim), np.abs(ground)), 0.1)
+    """Eq 2.15 of the plant's wheel i against its centre's speed (the car yaws on ice as the
+    wheels spin unequally): vehsim.derived.wheel_slip_ratio."""
+    return wheel_slip_ratio(res.channels, CTX.calibration.wheel_xy[:, 1])[:, i]
 
 
 def _rms(x) -> float:

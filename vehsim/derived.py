@@ -86,6 +86,16 @@ def beta_rate(t: np.ndarray, beta: np.ndarray, window: float = BETA_RATE_WINDOW)
     return savgol_filter(b, length, BETA_RATE_POLYORDER, deriv=1, delta=dt, mode="interp")
 
 
+def wheel_slip_ratio(ch: dict[str, np.ndarray], wheel_y: np.ndarray, epsilon: float = 0.1) -> np.ndarray:
+    """(n, 4) seed 002 eq 2.15 slip of the plant's wheels, (r omega - V) / max(|r omega|, |V|,
+    epsilon), from the recorded omega_<w> re_<w> against each wheel centre's speed vx - r_z y_i
+    (``wheel_y`` (4,) [m], steer neglected): the bounded slip a launching wheel has where the
+    ISO slip of a car at rest has none; the truth a slip estimate without speed is held to."""
+    ground = ch["vx"][:, None] - ch["yaw_rate"][:, None] * np.asarray(wheel_y)[None, :]
+    rim = np.stack([ch[f"omega_{w}"] * ch[f"re_{w}"] for w in ("fl", "fr", "rl", "rr")], axis=1)
+    return (rim - ground) / np.maximum(np.maximum(np.abs(rim), np.abs(ground)), epsilon)
+
+
 def mean_road_mu(ch: dict[str, np.ndarray]) -> np.ndarray:
     """Mean road mu under the four tyres [-] per sample."""
     return np.mean([ch[f"mu_road_{w}"] for w in ("fl", "fr", "rl", "rr")], axis=0)

@@ -252,8 +252,7 @@ class MaxTransmissibleTorque:
         self._yaw = YawCoordination(ctx, o.yaw_moment_limit)
         w = self._yaw.wheel
         self._period, self._inertia, self._mass = ctx.period, w.inertia, w.mass
-        # eq 2.20 as T_max = F_d (r + (J / (alpha r)) / M): the per-wheel constants
-        self._coef = [(r, w.inertia / (o.alpha * r)) for r in w.radius.tolist()]
+        self._radii = w.radius.tolist()
         tau = o.filter_time_constant
         self._keep = math.exp(-ctx.period / tau) if tau > 0.0 else 0.0      # exact first-order pole
         self._tf, self._af, self._df = [0.0] * 4, [0.0] * 4, [0.0] * 4       # filtered T, omega_dot, T*
@@ -280,11 +279,11 @@ class MaxTransmissibleTorque:
         j_adh = adhesion_inertia(self._inertia, radius, mass).tolist() if adhesion and not all(armed) else None
         requested = upstream.torque.tolist()
         out, limit_log = [0.0] * 4, [0.0] * 4
-        for i, (q, m, (r, jr)) in enumerate(zip(requested, mass.tolist(), self._coef)):
+        for i, (q, m, r) in enumerate(zip(requested, mass.tolist(), self._radii)):
             s = 1.0 if q > 0.0 else (-1.0 if q < 0.0 else 0.0)
             d_prev = df[i]
             df[i] = d = keep * d_prev + gain * q
-            t_max = s * force[i] * (r + jr / m)                                             # eq 2.20
+            t_max = s * transmissible_torque(force[i], self._inertia, r, m, o.alpha)        # eq 2.20
             if o.rate_gain > 0.0:
                 t_max += o.rate_gain * max(s * (d - d_prev) / period, 0.0)
             t_max = max(t_max, 0.0)

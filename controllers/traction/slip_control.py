@@ -110,6 +110,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.common.brake import BrakeLagModel
 from controllers.common.magic_formula import MagicFormula
 from controllers.common.motor import MotorModel, lag_factor, torque_envelope
 from controllers.common.planar import (
@@ -224,7 +225,7 @@ class SlipControl:
         self._motor = MotorModel.from_calibration(cal)
         self._planar = PlanarParams.from_calibration(cal)
         self._max_pressure = float(cal.vehicle.brake.max_pressure)
-        self._brake_a = 1.0 - lag_factor(cal.vehicle.brake.time_constant, ctx.period)
+        self._brake = BrakeLagModel(cal, ctx.period)     # p_hat: the pressures the commands sent give
         self._mu_a = 1.0 - lag_factor(o.friction_time_constant, ctx.period)
         self._force_a = 1.0 - lag_factor(o.force_time_constant, ctx.period)
         mf = MagicFormula.from_params(cal.tyre.params)
@@ -237,17 +238,15 @@ class SlipControl:
         self._mu_filtered = [math.nan] * 4     # low-passed utilisation [-]
         self._force = [math.nan] * 4           # low-passed tyre force F_d [N]
         self._mu_target = [1.0] * 4            # the friction the target uses [-]
-        self._p_model, self._p_cmd = [0.0] * 4, [0.0] * 4
         self._targets = [math.inf] * 4         # the previous update's targets [-]
 
     # ---- pieces of one update ----------------------------------------------------------------
     def _pressures(self, sensors) -> list:
         """The wheel pressures [bar] the friction torque is taken from (model or sensor)."""
-        a = self._brake_a
-        self._p_model = [p + a * (c - p) for p, c in zip(self._p_model, self._p_cmd)]
+        expected = self._brake.advance()
         if self.options.friction_estimate == "sensor":
             return [max(p, 0.0) for p in sensors.brake_pressure.tolist()]
-        return self._p_model
+        return expected
 
     def _friction(self, i: int, used: float, prior: float, beyond: bool) -> float:
         """The road friction [-] wheel i's target uses (module notes), from its utilisation
@@ -338,7 +337,7 @@ class SlipControl:
         scale = yaw_moment_scale(t_dem, limited, self._wheel_y, radius, o.yaw_moment_limit)
         total = [k * q for k, q in zip(scale.tolist(), limited)]
         motor, share = self._split(t_dem, total, omega, pressure, p_up)
-        out = ActuatorCommand(torque=np.array(motor), brake_pressure=np.array(self._p_cmd),
+        out = ActuatorCommand(torque=np.array(motor), brake_pressure=np.array(self._brake.command),
                               steer_front=upstream.steer_front, steer_rear=upstream.steer_rear)
         return out, {"target_slip": np.array(targets), "slip_error": np.array(errors),
                      "torque_command": np.array(total), "regen_share": np.array(share), "yaw_scale": scale,
@@ -360,7 +359,7 @@ class SlipControl:
             p_cmd[i] = min(max(q - keep, 0.0) / gain[i], self._max_pressure)
             motor[i] = -min(max(q - gain[i] * pressure[i], 0.0), regen)
             share[i] = -motor[i] / q if q > 0.0 else 0.0
-        self._p_cmd = p_cmd
+        self._brake.command = p_cmd
         return motor, share
 
 

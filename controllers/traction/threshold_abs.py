@@ -78,8 +78,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from controllers.common.brake import BrakeLagModel
 from controllers.common.filters import FilteredDerivative
-from controllers.common.motor import lag_factor
 from controllers.common.planar import longitudinal_acceleration, pitch_gradient
 from controllers.passthrough import driven_share, driver_command
 from vehsim.ecu_api import (
@@ -151,14 +151,12 @@ class ThresholdAbs:
         o, cal = self.options, ctx.calibration
         self._period = T = ctx.period
         self._radius = np.asarray(cal.tyre.rolling_radius, float).tolist()
-        self._brake_a = 1.0 - lag_factor(cal.vehicle.brake.time_constant, T)
+        self._brake = BrakeLagModel(cal, T)   # p_hat: the wheel pressure expected from the commands sent
         self._pitch = pitch_gradient(cal)
         self._n_on = max(int(round(o.step_build_time / T)), 1)
         self._n_off = max(int(round(o.step_hold_time / T)), 0)
         self._accel = [FilteredDerivative(o.accel_filter_time, T) for _ in range(4)]
         self._phase = [OFF] * 4
-        self._p_model = [0.0] * 4        # the wheel pressure expected from the commands sent [bar]
-        self._p_cmd = [0.0] * 4
         self._timer = [0.0] * 4          # s in the current phase (stepped build / low-mu hold)
         self._above_a = [False] * 4      # phase 4: the wheel has re-accelerated beyond +a
         self._deep = [False] * 4         # a further (low-mu) dump from phase 4
@@ -190,7 +188,7 @@ class ThresholdAbs:
         elif ph in (DUMP, DUMP_AGAIN):
             # the first dumps end when the wheel stops decelerating; a further (low-mu) dump
             # when it re-accelerates beyond +a (or nothing is left to dump)
-            done = (a > o.accel_threshold or self._p_model[i] < 1.0) if self._deep[i] else a > -o.decel_threshold
+            done = (a > o.accel_threshold or self._brake.pressure[i] < 1.0) if self._deep[i] else a > -o.decel_threshold
             if done:
                 new, self._above_a[i], self._deep[i] = HOLD_RECOVER, False, False
         elif ph == HOLD_RECOVER:
@@ -231,14 +229,14 @@ class ThresholdAbs:
         """The pressure command [bar] that moves the wheel pressure (the lag model p_hat) as the
         valve action does in one period: hold p_hat, or change it at the build / dump rate
         (as fast as the brake's lag allows), never above the driver's pressure."""
-        o, p = self.options, self._p_model[i]
+        o, p = self.options, self._brake.pressure[i]
         if action == "driver":
             return p_driver
         if action == "hold":
             return min(p, p_driver)
         rate = o.build_rate if action == "build" else -o.dump_rate
         target = min(max(p + rate * self._period, 0.0), p_driver)
-        cmd = min(max(p + (target - p) / self._brake_a, 0.0), p_driver)
+        cmd = min(max(self._brake.command_to_reach(i, target), 0.0), p_driver)
         if action == "build" and cmd >= p_driver and self._phase[i] == STEP_BUILD:
             self._phase[i], self._timer[i] = BUILD, 0.0      # the driver's pressure fits again: ABS off
         return cmd
@@ -247,8 +245,7 @@ class ThresholdAbs:
         if isinstance(upstream, DriverDemand):
             upstream = driver_command(upstream, *self._driver)
         o = self.options
-        a_lag = self._brake_a
-        self._p_model = [p + a_lag * (c - p) for p, c in zip(self._p_model, self._p_cmd)]
+        self._brake.advance()
         omega = sensors.wheel_speed.tolist()
         rim = [w * r for w, r in zip(omega, self._radius)]
         self._ax = longitudinal_acceleration(sensors.ax, self._pitch)
@@ -267,8 +264,8 @@ class ThresholdAbs:
                 cmd[i] = self._valve(i, self._step(i, accel[i], lam), p_up[i])
             if self._phase[i] > BUILD:
                 torque[i] = 0.0                  # regeneration blended out where ABS acts
-        self._p_cmd = cmd
-        out = ActuatorCommand(torque=torque, brake_pressure=np.array(self._p_cmd),
+        self._brake.command = cmd
+        out = ActuatorCommand(torque=torque, brake_pressure=np.array(cmd),
                               steer_front=upstream.steer_front, steer_rear=upstream.steer_rear)
         return out, {"phase": np.array(self._phase, float), "pressure_command": out.brake_pressure,
                      "slip": np.array(slip), "rim_accel": np.array(accel), "reference_speed": v_ref}
