@@ -11,13 +11,15 @@ import numpy as np
 
 from vehsim.ecu_api import ActuatorCommand, DriverDemand, PluginContext, RateOptions
 
+_ONES = np.ones(4)
+
 
 def driver_command(demand: DriverDemand, share: np.ndarray, steering_ratio: float) -> ActuatorCommand:
     """The pass-through's command for ``demand``: the torque [N m] by ``share`` (4,) of the
     driven wheels, the brake pressure [bar] to all four, the front road-wheel angle = steering-
     wheel angle / ``steering_ratio``. Layers that accept a DriverDemand directly (the
     traction controllers) start from it, saving a layer per tick."""
-    return ActuatorCommand(torque=demand.torque * share, brake_pressure=np.full(4, demand.brake_pressure),
+    return ActuatorCommand(torque=demand.torque * share, brake_pressure=demand.brake_pressure * _ONES,
                            steer_front=demand.steering_wheel_angle / steering_ratio, steer_rear=0.0)
 
 

@@ -144,6 +144,52 @@ def update_cost(res, pid: str) -> dict:
             "rate_hz": res.ecu_timing[pid]["rate_hz"]}
 
 
+HARNESS_RATES = (1000.0, 10.0)   # Hz: plug-ins at every physics step, and nearly never
+
+
+def _own_us(res) -> float:
+    """The plug-ins' own compute time in run ``res`` [us]: the driver and every ECU plug-in."""
+    total = res.driver_timing["compute_us_mean"] * res.driver_timing["updates"]
+    return total + sum(t["compute_us_mean"] * t["updates"] for t in res.ecu_timing.values())
+
+
+def harness_bench(scenario_path: Path | None = None, duration: float = 10.0, rounds: int = 3) -> dict:
+    """The ECU harness's overhead per tick [us]: everything between two plug-in calls that is
+    not a plug-in's own maths (the plant's one-step MuJoCo call, sensor sampling into a frame,
+    the stack's checks and logs, applying the command).
+
+    The scenario (default step_steer: the open-loop driver and the pass-through controller)
+    runs with its driver and controller at 1 kHz (every physics step) and at 10 Hz, alternating
+    in ``rounds``; from each run the plug-ins' own compute time (timed by the stack) is taken
+    out. The difference per extra tick is the harness; the slow run's remaining time per step
+    is the plant step as a run makes it (recording included), the ratio's denominator, from
+    the same round so that the machine's drift affects both alike. Medians over the rounds."""
+    from vehsim.paths import SCENARIOS_DIR
+
+    path = scenario_path or SCENARIOS_DIR / "step_steer.toml"
+    scenarios = [load_scenario(path, **{"duration": duration, "output.rrd": False,
+                                        "driver.options.rate_hz": r, "controller.options.rate_hz": r})
+                 for r in HARNESS_RATES]
+    for sc in scenarios:
+        run(sc)                          # warm: kernels, imports
+    steps = int(round(duration / scenarios[0].file.plant.dt))
+    harness, plant_step, own = [], [], []
+    for _ in range(rounds):
+        (fast, slow) = [run(sc) for sc in scenarios]
+        ticks = [r.driver_timing["updates"] for r in (fast, slow)]
+        rest = [r.wall_time * 1e6 - _own_us(r) for r in (fast, slow)]
+        h = (rest[0] - rest[1]) / (ticks[0] - ticks[1])
+        harness.append(h)
+        plant_step.append((rest[1] - h * ticks[1]) / steps)
+        own.append(_own_us(fast) / ticks[0])
+    h, p = statistics.median(harness), statistics.median(plant_step)
+    return {"ecu_tick_scenario": scenarios[0].name,
+            "ecu_tick_us": round(h, 2),
+            "ecu_tick_plant_step_us": round(p, 2),
+            "ecu_tick_ratio": round(h / p, 3),
+            "ecu_tick_plugins_us": round(statistics.median(own), 2)}
+
+
 def ecu_bench(scenario_path: Path, duration: float | None = None, calls: int = 300) -> dict:
     """Per-update compute time of each ECU plug-in in a run of ``scenario_path`` [us], the
     run's real-time factor, and the fuzzy inference cost per call, live against tabulated."""
@@ -162,7 +208,7 @@ def ecu_bench(scenario_path: Path, duration: float | None = None, calls: int = 3
     for x in xs:
         surface(float(x), 1.0)
     tab = (time.perf_counter() - t0) / calls * 1e6
-    return {"ecu_scenario": sc.name,
+    return harness_bench() | {"ecu_scenario": sc.name,
             "ecu_run_real_time_factor": round(res.channels["t"].size * sc.file.plant.dt / res.wall_time, 1),
             "ecu_us_per_update": per_update,
             "fuzzy_simpful_us_per_call": round(live, 1),

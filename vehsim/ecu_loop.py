@@ -206,6 +206,7 @@ class EcuStack:
         self.demand = DriverDemand()
         self.command = ActuatorCommand()
         self._compute: dict[str, tuple[int, float, float]] = {}   # dropped rows: count, sum, max [us]
+        self._driver_ns, self._driver_updates = 0, 0     # the driver's compute time (not recorded)
 
     def reset(self) -> None:
         """Build every plug-in fresh and reset it with its context. A PluginError names the
@@ -309,8 +310,11 @@ class EcuStack:
         t = k * self.dt
         if k % self.driver_every == 0:
             own = frame_since_last_update(frame, self._driver_fresh) if self._driver_accumulates else frame
+            t0 = time.perf_counter_ns()
             demand = self._call(self._driver_label, self._driver_limit, self.driver.update, t, own)
-            if not isinstance(demand, DriverDemand):
+            self._driver_ns += time.perf_counter_ns() - t0
+            self._driver_updates += 1
+            if type(demand) is not DriverDemand and not isinstance(demand, DriverDemand):
                 raise PluginError(f"{self._driver_label} returned {type(demand).__name__}, not a DriverDemand")
             _write_checked(demand, self.driver_log.row, self._driver_label)
             self.demand = demand
@@ -423,6 +427,13 @@ class EcuStack:
         if us.size:
             n, total, peak = n + us.size, total + float(us.sum()), max(peak, float(us.max()))
         return n, total, peak
+
+    def driver_timing(self) -> dict:
+        """The driver's rate, updates and mean compute time per update [us] (the harness's
+        benchmark subtracts it: ``vehsim bench``)."""
+        n = self._driver_updates
+        return {"rate_hz": 1.0 / (self.driver_every * self.dt), "updates": n,
+                "compute_us_mean": self._driver_ns * 1e-3 / n if n else math.nan}
 
     def timing(self) -> dict[str, dict]:
         """Per ECU plug-in: rate, updates, mean and max compute time per update [us]."""

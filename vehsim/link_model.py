@@ -86,6 +86,7 @@ class CommandLink:
                  apply, *, record: bool, deadline_steps: int | None = None):
         self.spec, self.dt, self.apply, self.record = spec, dt, apply, record
         self.deadline = deadline_steps      # real time: received at most this many steps late
+        self._immediate = not spec.modelled and deadline_steps is None and not record
         self.seed = spec.seed if spec.seed is not None else seed
         self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, 0x11A4]))
         self._pending: deque[tuple[int, int, object]] = deque()    # (arrival, frame step, command)
@@ -112,8 +113,13 @@ class CommandLink:
     def send(self, frame_step: int, command, received: int | None = None) -> None:
         """A command from the frame of ``frame_step``, received at step ``received`` (default:
         at once, lock-step); it arrives after the modelled delay, or is lost or late."""
+        counts = self.counts
+        counts["commands"] += 1
+        if self._immediate:         # nothing modelled, nothing recorded: applied at once
+            self.apply(command)
+            counts["applied"] += 1
+            return
         received = frame_step if received is None else received
-        self.counts["commands"] += 1
         if self.deadline is not None and received - frame_step > self.deadline:
             self._note(frame_step, 0.0, "late")
             return

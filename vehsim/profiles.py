@@ -91,7 +91,10 @@ def random_value(tau: float, amplitude: float, top_frequency: float, seed: int) 
 def profile_value(p: Profile | tuple[Profile, ...], t: float) -> float:
     """The profile's value at time ``t`` [s]; an array of profiles: the sum of their values."""
     if isinstance(p, tuple):
-        return sum(profile_value(q, t) for q in p)
+        total = 0
+        for q in p:      # a loop, not sum() over a generator: called by drivers at every tick
+            total += profile_value(q, t)
+        return total
     tau = t - p.start
     if p.kind == "constant":
         return p.offset + p.amplitude

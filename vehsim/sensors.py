@@ -20,9 +20,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from vehsim.jitcache import numba  # numba, with the kernel cache keyed to this source
 from vehsim import channels as ch
 from vehsim.config import from_mapping, param
 from vehsim.ecu_api import SENSOR_GROUPS, GnssFix, SensorFrame
@@ -116,6 +116,7 @@ def sensor_channel_names(spec: SensorSuiteSpec) -> list[str]:
 _GROUPS = SENSOR_GROUPS
 _NOISE_BLOCK = 1 << 14  # standard normals drawn per refill of the noise buffer
 _ABSENT = 1 << 62       # the sample period [steps] of a group the suite does not have
+_new_frame = object.__new__
 
 
 @numba.njit(cache=True)
@@ -244,6 +245,9 @@ class SensorSuite:
         self._n_used = 0
         self._fix: GnssFix | None = None
         self._gnss = self._slots[3] if g.enabled else None
+        # the kernel's arguments that stay the same array objects for the whole run
+        self._kernel_args = (dt, self._col, self._pos, self._grp, self._bias, self._noise, self._quantum,
+                             self._every, self._lag, self._state, *self._slots, self._values)
 
     @property
     def lookback(self) -> int:
@@ -258,25 +262,27 @@ class SensorSuite:
         if self._n_used + self._col.size > self._normals.size:
             self._normals = self.rng.standard_normal(_NOISE_BLOCK)
             self._n_used = 0
-        wheel, accel, swa, gnss = self._slots
-        self._n_used, gnss_sampled = _sample(
-            k, rec, base, steering_wheel_angle, self.dt, self._col, self._pos, self._grp, self._bias,
-            self._noise, self._quantum, self._every, self._lag, self._state, wheel, accel, swa, gnss,
-            self._values, self._normals, self._n_used, self._fresh, self._stamp)
+        self._n_used, gnss_sampled = _sample(k, rec, base, steering_wheel_angle, *self._kernel_args,
+                                             self._normals, self._n_used, self._fresh, self._stamp)
         buf = self._buffer.copy()
         buf.flags.writeable = False          # a frame is what was measured: no plug-in changes it
         fresh = self._fresh.copy()
         fresh.flags.writeable = False
-        v = buf[:self._values.size]
+        n, wheel, accel, swa, gnss = self._values.size, *self._slots
+        v = buf[:n]
         if gnss_sampled:
             instant = int(self._state[6, 1])
             self._fix = GnssFix(x=v[gnss], y=v[gnss + 1], vx=v[gnss + 2], vy=v[gnss + 3],
                                 heading=v[gnss + 4], time=max(instant - int(self._lag[6]), 0) * self.dt)
-        return SensorFrame(t=k * self.dt, accel=v[0:3], gyro=v[3:6], wheel_speed=v[wheel:wheel + 4],
-                           wheel_accel=v[accel:accel + 4], steer=v[accel + 4:accel + 8],
-                           steering_wheel_angle=steering_wheel_angle, motor_torque=v[swa + 1:swa + 5],
-                           brake_pressure=v[swa + 5:swa + 9], gnss=self._fix, fresh=fresh,
-                           stamp=buf[self._values.size:], _values=v)
+        # The hot path of every ECU tick: the frozen frame is filled without its __init__ (which
+        # sets each of its 13 fields through object.__setattr__, twice the cost).
+        frame = _new_frame(SensorFrame)
+        frame.__dict__.update(t=k * self.dt, accel=v[0:3], gyro=v[3:6], wheel_speed=v[wheel:wheel + 4],
+                              wheel_accel=v[accel:accel + 4], steer=v[accel + 4:accel + 8],
+                              steering_wheel_angle=steering_wheel_angle, motor_torque=v[swa + 1:swa + 5],
+                              brake_pressure=v[swa + 5:swa + 9], gnss=self._fix, fresh=fresh,
+                              stamp=buf[n:], _values=v)
+        return frame
 
     def values(self, frame: SensorFrame) -> np.ndarray:
         """The frame as the ``sensor.*`` channel values, in ``self.names`` order."""

@@ -53,6 +53,7 @@ class RunResult:
     metrics: dict = field(default_factory=dict)
     paths: dict[str, Path] = field(default_factory=dict)
     ecu_timing: dict[str, dict] = field(default_factory=dict)  # per ECU plug-in: compute time
+    driver_timing: dict = field(default_factory=dict)          # the driver's (in-process runs)
     units: dict[str, str] = field(default_factory=dict)        # of the sensor.* / ECU-side channels
     link: dict = field(default_factory=dict)     # the ECU link's model, counts and round trips (if active)
 
@@ -113,10 +114,18 @@ def _ecu(scenario, dt, rows, ecu, options, interrupt):
     return RemoteEcu(scenario, dt, rows, ecu, options, stop=lambda: interrupt.cause if interrupt.signum else None)
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _wheel_values(v) -> np.ndarray:
+    """A command's per-wheel values (shape (4,), checked by the ECU) as float64."""
+    return v if type(v) is np.ndarray and v.dtype is _FLOAT64 else np.asarray(v, float)
+
+
 def _apply(plant: Plant, command) -> None:
     """Set the actuators to an ActuatorCommand."""
-    steer = np.array([command.steer_front, command.steer_front, command.steer_rear, command.steer_rear])
-    plant.command(np.asarray(command.torque, float), np.asarray(command.brake_pressure, float), steer)
+    plant.command_axles(_wheel_values(command.torque), _wheel_values(command.brake_pressure),
+                        float(command.steer_front), float(command.steer_rear))
 
 
 def _run(scenario, n, plant, sensors, record, ecu, interrupt, progress) -> RunResult:
@@ -166,6 +175,7 @@ def _run(scenario, n, plant, sensors, record, ecu, interrupt, progress) -> RunRe
         stats = {"transport": "inprocess", "mode": "lockstep"} | (ecu.stats() if remote else {}) | link.summary()
         stats |= pace.summary() if pace is not None else {}
     return RunResult(scenario, channels, status, failure, wall, ecu_timing=ecu.timing(),
+                     driver_timing=ecu.driver_timing() if not remote else {},
                      units=sensors.units | ecu.units | link.units, link=stats)
 
 
@@ -174,15 +184,20 @@ def _loop(n, dt, plant, sensors, record, sensor_log, ecu, link, sources, interru
     tick = ecu.tick_every
     # MuJoCo resets the state on a bad acceleration; this live struct counts those events.
     bad_qacc = plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+    # bound once: the loop body runs at every ECU tick (up to 1 kHz)
+    advance, sample, log_frame, ecu_tick = plant.advance, sensors.sample, sensor_log.add, ecu.tick
+    deliver, send, until_arrival = link.deliver, link.send, link.steps_until_arrival
     k = 0  # steps done
     while k < n:
-        if not record.room(k):
+        room = record.room(k)
+        if not room:
             record.roll(k, sources)
+            room = record.room(k)
         # MuJoCo runs the steps up to the next ECU tick (step k = m tick + 1) in its own loop,
         # or to the step a delayed command arrives at; in real time one step at a time.
-        steps = 1 if pace is not None else min(1 if k == 0 else tick - (k - 1) % tick, n - k, record.room(k))
-        steps = link.steps_until_arrival(k, steps)
-        code = plant.advance(record.rec, steps)
+        steps = 1 if pace is not None else min(1 if k == 0 else tick - (k - 1) % tick, n - k, room)
+        steps = until_arrival(k, steps)
+        code = advance(record.rec, steps)
         k += steps
         if code == OK and bad_qacc.number:
             code = BAD_QACC
@@ -193,18 +208,18 @@ def _loop(n, dt, plant, sensors, record, sensor_log, ecu, link, sources, interru
             if pace is not None:
                 pace.wait(last)
                 for step, command in ecu.poll():
-                    link.send(step, command, last)
-            link.deliver(last)
+                    send(step, command, last)
+            deliver(last)
             if last % tick:
                 continue
-            frame = sensors.sample(last, record.rec, ecu.demand.steering_wheel_angle, record.base)
-            sensor_log.add(last, sensors.values(frame))
-            command = ecu.tick(last, frame)
+            frame = sample(last, record.rec, ecu.demand.steering_wheel_angle, record.base)
+            log_frame(last, sensors.values(frame))
+            command = ecu_tick(last, frame)
         except (PluginError, LinkError) as exc:  # a plug-in (or the link) failed: stop, keep what was recorded
             return "failed", {"time": last * dt, "cause": str(exc)}
         if command is not None:
-            link.send(last, command)
-            link.deliver(last)
+            send(last, command)
+            deliver(last)
         if interrupt.signum:    # SIGINT / SIGTERM: stop here, keep the run (vehsim.interrupt)
             return "failed", {"time": last * dt, "cause": interrupt.cause}
         if bar is not None and last % 1000 < tick:

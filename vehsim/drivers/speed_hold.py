@@ -29,7 +29,7 @@ class SpeedHoldOptions:
 
 def speedometer(sensors: SensorFrame, radius: float) -> float:
     """Displayed speed [m/s]: mean measured wheel speed times the nominal rolling radius."""
-    return 0.25 * float(sensors.wheel_speed.sum()) * radius
+    return 0.25 * sum(sensors.wheel_speed.tolist()) * radius   # the sum of numpy's 4-value loop, faster
 
 
 class SpeedHold:

@@ -12,9 +12,9 @@ from __future__ import annotations
 import inspect
 import math
 
-import numba
 import numpy as np
 
+from vehsim.jitcache import numba  # numba, with the kernel cache keyed to this source
 from vehsim import channels as ch
 from vehsim.actuators import advance_lag, advance_motor, advance_steer, fault_factors, motor_envelope
 from vehsim.road import road_at
@@ -354,6 +354,28 @@ def finalize_row(sensordata, qvel, idx, act, row, rec, k, base, dt):
     if row[R_CLEARANCE] < 0.05:
         return BODY_ON_GROUND
     return OK
+
+
+@numba.njit(cache=True)
+def finalize_last(st, sensordata, qvel, idx, act, row, rec, dt):
+    """After MuJoCo's loop: complete the row of the last step unless done (the next step's
+    callback would otherwise, :func:`step_kernel`) or the run has diverged; the status code."""
+    k = int(st[S_K_ROW])
+    if st[S_STATUS] == OK and st[S_K_FINAL] < k:
+        st[S_STATUS] = finalize_row(sensordata, qvel, idx, act, row, rec, k, int(st[S_REC_BASE]), dt)
+        st[S_K_FINAL] = k
+    return int(st[S_STATUS])
+
+
+@numba.njit(cache=True)
+def set_command(act, torque, brake_pressure, steer_front, steer_rear, max_pressure):
+    """The actuators' targets from an ECU command: wheel torques [N m] (4,), brake pressures
+    [bar] (4,, clipped to 0..``max_pressure``), front and rear road-wheel steer [rad]."""
+    for i in range(4):
+        act[A_TORQUE_CMD, i] = torque[i]
+        act[A_PRESSURE_CMD, i] = min(max(brake_pressure[i], 0.0), max_pressure)
+    act[A_STEER_CMD, 0] = act[A_STEER_CMD, 1] = steer_front
+    act[A_STEER_CMD, 2] = act[A_STEER_CMD, 3] = steer_rear
 
 
 @numba.njit(cache=True)

@@ -4,7 +4,6 @@ MuJoCo's own loop with :func:`~vehsim.plant.kernel.step_kernel` in the passive c
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from operator import attrgetter
 
 import mujoco
@@ -18,27 +17,17 @@ from vehsim.tyre.magic_formula import N_OUT, MagicFormulaTyre, effective_rolling
 from vehsim.tyre.models import TYRE_MODELS, TyreModel
 from vehsim.vehicle import VehicleSpec
 
-from .kernel import STEP_ARRAY_NAMES, STEP_ARRAYS, finalize_row, step_kernel
+from .kernel import STEP_ARRAY_NAMES, STEP_ARRAYS, finalize_last, set_command, step_kernel
+from .initial import InitialState  # noqa: F401  (re-exported: the plant's start state)
 from .layout import (A_BRAKE_GAIN, A_DRIVEN, A_ETA, A_PRESSURE_CMD, A_STEER_CMD, A_STEER_MAX,
                      A_STEER_RATE, A_TORQUE, A_TORQUE_CMD, F_AERO_H, F_AERO_K, F_BRAKE_A, F_CAMBER,
                      F_DT, F_MIRROR, F_MU_TEST, F_N_TSTATE, F_PRESSURE, F_QSY1, F_SPIN_FILTER,
                      F_SPRUNG_COM, F_TYRE_MODEL, F_USE_MODE, F_VXLOW, I_CG_ACC, I_CHASSIS, I_CLOCK,
                      I_IMU_ACC, I_IMU_GYRO, I_KNUCKLE, I_SPIN_DOF, I_STEER_EQ, I_STEER_QPOS,
-                     I_SUSP_QPOS, I_WHEEL, N_ACT, N_FPAR, N_IDX, N_ROW, N_STATE, N_TRUTH, OK,
-                     R_SPIN_PREV, S_K_FINAL, S_K_ROW, S_REC_BASE, S_STATUS, SPIN_FILTER_TAU)
+                     I_SUSP_QPOS, I_WHEEL, N_ACT, N_FPAR, N_IDX, N_ROW, N_STATE, N_TRUTH, R_SPIN_PREV, S_K_FINAL, S_K_ROW, S_REC_BASE, SPIN_FILTER_TAU)
 from .routing import attached, publish
 
 _REC = STEP_ARRAY_NAMES.index("rec")
-
-
-@dataclass(frozen=True)
-class InitialState:
-    """Where and how fast the car starts: world x, y [m], yaw [rad], forward speed [m/s]."""
-
-    x: float = 0.0
-    y: float = 0.0
-    yaw: float = 0.0
-    speed: float = 0.0
 
 
 def _quat_zyx(yaw: float, pitch: float, roll: float) -> list[float]:
@@ -63,6 +52,8 @@ class Plant:
                                          imu_position, stiff_suspension)
         self.model, self.index = compile_model(spec)
         self.data = mujoco.MjData(self.model)
+        # views of MjData's buffers, made once (each attribute access makes a new array)
+        self._sensordata, self._qvel = self.data.sensordata, self.data.qvel
         self.actuators = ActuatorSet.from_vehicle(vehicle, dt, faults)
 
         ix = self.index
@@ -169,6 +160,12 @@ class Plant:
         np.clip(brake_pressure, 0.0, self.actuators.max_pressure, out=self.act[A_PRESSURE_CMD])
         self.act[A_STEER_CMD] = steer
 
+    def command_axles(self, torque: np.ndarray, brake_pressure: np.ndarray, steer_front: float,
+                      steer_rear: float) -> None:
+        """:meth:`command` with one steer angle per axle [rad] (an ActuatorCommand's form), in
+        one compiled call: the ECU's hot path. ``torque`` and ``brake_pressure``: (4,) float."""
+        set_command(self.act, torque, brake_pressure, steer_front, steer_rear, self.actuators.max_pressure)
+
     def advance(self, rec: np.ndarray, steps: int) -> int:
         """Run ``steps`` physics steps (MuJoCo's own loop) and store each step's truth row.
 
@@ -188,13 +185,8 @@ class Plant:
 
     def finalize(self) -> int:
         """Complete the row of the last step (the next step's callback would otherwise)."""
-        st = self._state
-        k = int(st[S_K_ROW])
-        if st[S_STATUS] == OK and st[S_K_FINAL] < k:
-            st[S_STATUS] = finalize_row(self.data.sensordata, self.data.qvel, self.idx, self.act,
-                                        self.row, self.record, k, int(st[S_REC_BASE]), self.dt)
-            st[S_K_FINAL] = k
-        return int(st[S_STATUS])
+        return finalize_last(self._state, self._sensordata, self._qvel, self.idx, self.act, self.row,
+                             self.record, self.dt)
 
     def record_from(self, step: int) -> None:
         """Store the truth of ``step`` in row 0 of the record from now on (the next chunk of
