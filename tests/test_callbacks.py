@@ -104,3 +104,33 @@ def test_extra_forward_passes_advance_nothing():
                     mujoco.mj_forward(plant.model, plant.data)
         recs.append(rec)
     assert np.array_equal(recs[0], recs[1])
+
+
+def test_generated_callback_module_is_current():
+    """passive_callback.py is generated from STEP_ARRAYS (numba caches a kernel only from a
+    file); after a change of STEP_ARRAYS: ``python -c "from vehsim.plant.routing import
+    write_callback_module as w; w()"``."""
+    from vehsim.plant.routing import CALLBACK_MODULE, callback_source
+    assert CALLBACK_MODULE.read_text() == callback_source()
+
+
+def test_compiled_callback_is_cached_and_finds_the_registry_in_a_new_process(tmp_path):
+    """The registry's address reaches the cached callback through a linker symbol: a second
+    process loads the callback from the cache (no compilation) and still steps its own plant."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import numpy as np, vehsim\nfrom vehsim import channels as ch\n"
+            "from vehsim.paths import resolve_scenario\nfrom vehsim.plant import Plant, attached\n"
+            "from vehsim.plant import passive_callback as pc\n"
+            "sc = vehsim.load_scenario(resolve_scenario('straight_coast'), speed_kph=50.0)\n"
+            "p = Plant(sc.vehicle, sc.tyre, sc.road); p.reset(sc.file.initial.state())\n"
+            "rec = np.zeros((50, ch.N_TRUTH))\n"
+            "with attached(p):\n    p.advance(rec, 50)\n"
+            "print(pc.passive.cache_hits, rec[-1, ch.TRUTH_INDEX['vx']])")
+    env = os.environ | {"NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+            for _ in range(2)]
+    (hits0, vx0), (hits1, vx1) = (r.stdout.split() for r in runs)
+    assert int(hits1) >= 1 and vx1 == vx0 and 13.0 < float(vx0) < 14.0

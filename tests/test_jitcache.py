@@ -9,7 +9,7 @@ import time
 
 import numba
 
-import vehsim  # noqa: F401  (configures the cache on import)
+import vehsim.jitcache  # noqa: F401  (configures the cache on import)
 from vehsim import jitcache
 
 

@@ -112,6 +112,20 @@ def test_beta_rate_filter():
     assert beta_rate(t[:1], np.zeros(1)).shape == (1,)
 
 
+@pytest.mark.parametrize("n, length", [(10000, 61), (200, 61), (61, 61), (9, 5)])
+def test_savgol_derivative_is_scipys(n, length):
+    """The Savitzky-Golay derivative written in vehsim.derived (scipy.signal is slow to
+    import) against scipy's own, edges included (mode "interp")."""
+    from scipy.signal import savgol_filter
+
+    from vehsim.derived import savgol_derivative
+    rng = np.random.default_rng(3)
+    y = np.cumsum(rng.standard_normal(n)) * 1e-3 + np.sin(np.arange(n) * 0.01)
+    np.testing.assert_allclose(savgol_derivative(y, length, 2, 1e-3),
+                               savgol_filter(y, length, 2, deriv=1, delta=1e-3, mode="interp"),
+                               rtol=1e-9, atol=1e-9)
+
+
 def test_stability_band_from_the_scenario():
     """``[stability_band]`` (seed 000 eq 32 with constant A, B1, B2) adds the phase-plane
     excursion: a band narrower than the lane change's A beta + beta_dot leaves time outside,

@@ -7,10 +7,6 @@
 
 __version__ = "0.1.0"
 
-from vehsim import jitcache  # noqa: E402
-
-jitcache.configure()  # before any kernel is decorated (see vehsim.jitcache)
-
 __all__ = ["__version__", "load_scenario", "run", "scenario_from_dict"]
 
 _LAZY = {"run": "vehsim.api", "load_scenario": "vehsim.scenario", "scenario_from_dict": "vehsim.scenario"}

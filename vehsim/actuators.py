@@ -26,10 +26,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
-from scipy.linalg import expm
 
+from vehsim.jitcache import numba  # numba, with the kernel cache keyed to this source
 from vehsim.vehicle import VehicleSpec, WHEELS, steer_limits
 
 # Layout of the packed motor parameter vector.
@@ -70,6 +69,8 @@ def pack_motor(vehicle: VehicleSpec, dt: float,
     b = np.array([0.0, wn * wn])
     big = np.zeros((3, 3))
     big[:2, :2], big[:2, 2] = a * dt, b * dt
+    from scipy.linalg import expm     # 0.2 s of import: only when a plant is built
+
     e = expm(big)
     p[M_P00], p[M_P01], p[M_P10], p[M_P11] = e[0, 0], e[0, 1], e[1, 0], e[1, 1]
     p[M_G0], p[M_G1] = e[0, 2], e[1, 2]

@@ -22,7 +22,6 @@ from vehsim.model import corner_geometry
 from vehsim.output import (package_versions, recording_rate, write_metrics, write_parquet,
                            write_recording)
 from vehsim.recording import ColumnStore
-from vehsim.rerun_log import car_geometry
 from vehsim.run_dir import RunDir, open_run_dir
 from vehsim.scenario import Scenario
 from vehsim.sim import RunResult, simulate
@@ -128,6 +127,11 @@ def _steered(channels) -> bool:
     return any(np.abs(channels[f"steer_{w}"]).max(initial=0.0) > math.radians(0.5) for w in WHEELS)
 
 
+def _car(geo, vehicle):
+    from vehsim.rerun_log import car_geometry   # Rerun (0.5 s of import): only when writing run.rrd
+    return car_geometry(geo, vehicle)
+
+
 def write_outputs(result: RunResult, out: Path | RunDir, band=None, hit_cones=()) -> None:
     """Write ``result`` into the run directory ``out`` (as the scenario's ``[output]`` says):
     timeseries.parquet, ecu_timing.parquet, run.rrd (``band``: the phase-plane band per
@@ -156,7 +160,7 @@ def write_outputs(result: RunResult, out: Path | RunDir, band=None, hit_cones=()
         track = scenario.track()
         lay = scenario.track_layout()
         write_recording(
-            out.staging("run.rrd"), result.channels, car_geometry(geo, scenario.vehicle), scenario.road,
+            out.staging("run.rrd"), result.channels, _car(geo, scenario.vehicle), scenario.road,
             f.output.rrd_rate_hz, scenario.name,
             extra_paths={} if track.path is None else {"reference_path": track.path},
             cones=track.cones, cone_radius=0.1 if lay is None else lay.cone_radius,

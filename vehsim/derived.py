@@ -71,8 +71,6 @@ def beta_rate(t: np.ndarray, beta: np.ndarray, window: float = BETA_RATE_WINDOW)
     (odd, >= 3 samples) for short records; fewer than 4 samples use np.gradient. Assumes the
     uniform sample time of a run.
     """
-    from scipy.signal import savgol_filter   # 2 s to import: only after a run
-
     t = np.asarray(t, dtype=float)
     b = np.unwrap(np.nan_to_num(np.asarray(beta, dtype=float)))
     n = t.size
@@ -83,7 +81,25 @@ def beta_rate(t: np.ndarray, beta: np.ndarray, window: float = BETA_RATE_WINDOW)
         return np.gradient(b, dt)
     longest = n if n % 2 else n - 1  # savgol needs an odd window no longer than the record
     length = min(max(round(window / dt) | 1, 3), longest)
-    return savgol_filter(b, length, BETA_RATE_POLYORDER, deriv=1, delta=dt, mode="interp")
+    return savgol_derivative(b, length, BETA_RATE_POLYORDER, dt)
+
+
+def savgol_derivative(y: np.ndarray, length: int, order: int, dt: float) -> np.ndarray:
+    """First derivative of ``y`` (uniform step ``dt`` [s]) by Savitzky-Golay: the polynomial
+    of ``order`` least-squares fitted over each odd window of ``length`` samples, differentiated
+    at its centre; the first and last half-windows from the polynomial of the first and last
+    window (scipy's ``savgol_filter(..., deriv=1, mode="interp")``, written here because
+    importing scipy.signal takes longer than a short run: 1-2 s)."""
+    m = length // 2
+    x = np.arange(-m, m + 1, dtype=float)
+    weights = np.linalg.pinv(np.vander(x, order + 1, increasing=True))[1] / dt
+    out = np.empty(y.size)
+    out[m:y.size - m] = np.correlate(y, weights, mode="valid")
+    at = np.arange(length, dtype=float)
+    for window, rows, local in ((y[:length], slice(0, m), at[:m]),
+                                (y[-length:], slice(y.size - m, y.size), at[length - m:])):
+        out[rows] = np.polyval(np.polyder(np.polyfit(at, window, order)), local) / dt
+    return out
 
 
 def wheel_slip_ratio(ch: dict[str, np.ndarray], wheel_y: np.ndarray, epsilon: float = 0.1) -> np.ndarray:

@@ -7,10 +7,14 @@ parameter index, ``vehicle.GRAVITY``): after an edit or an upgrade, a cached
 ``plant.step_kernel`` could run the old physics or write the old channel layout.
 :func:`configure` therefore points numba's cache at a directory named after a hash of the
 numba version and every module of the package, before any kernel is decorated; any change
-starts a fresh cache (about 30 s of compilation once).
+starts a fresh cache (compilation once, of the kernels a run uses, when it first calls them).
 
+Every module with kernels imports numba from here (``from vehsim.jitcache import numba``), so
+the cache is set when numba is first needed, not by ``import vehsim``: a command that runs
+no kernel (``vehsim --help``, ``list``, a bad-input error) never imports numba (0.3 s).
 Side effect: ``numba.config.CACHE_DIR`` is set for the whole process, so a plug-in's own
-``@njit(cache=True)`` kernels are cached there too (and re-compiled after a vehsim change).
+``@njit(cache=True)`` kernels decorated after vehsim's kernel modules are imported (as in
+any run: loading a scenario imports the tyre kernels) are cached there too.
 The cache is best effort: :func:`configure` never raises; without a writable directory it
 uses a fresh temporary one (never numba's in-tree fallback, which has the staleness above).
 """
@@ -26,6 +30,8 @@ import uuid
 from pathlib import Path
 
 import numba
+
+from vehsim.paths import cache_root  # noqa: F401  (the cache's root, shared with other caches)
 
 _PACKAGE = Path(__file__).resolve().parent
 STALE_AFTER = 7 * 86400.0  # s: another version's cache not used for this long is removed
@@ -44,14 +50,6 @@ def source_fingerprint() -> str:
         h.update(str(path.relative_to(_PACKAGE)).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
-
-
-def cache_root() -> Path:
-    """``$NUMBA_CACHE_DIR/vehsim`` if the user set one, else ``$XDG_CACHE_HOME`` (or ~/.cache)/vehsim."""
-    user = os.environ.get("NUMBA_CACHE_DIR")
-    if user:
-        return Path(user) / "vehsim"
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "vehsim"
 
 
 def _writable(path: Path) -> bool:
@@ -102,3 +100,6 @@ def configure() -> Path:
         current = Path(tempfile.mkdtemp(prefix="vehsim-numba-"))
     numba.config.CACHE_DIR = str(current)
     return current
+
+
+configure()  # on first import: before any module that imports numba from here decorates a kernel

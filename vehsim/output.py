@@ -2,20 +2,30 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import platform
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vehsim.rerun_log import CarGeometry, write_rrd
+if TYPE_CHECKING:
+    from vehsim.rerun_log import CarGeometry
+
 
 PACKAGES = ("vehsim", "mujoco", "numpy", "scipy", "numba", "pyarrow", "rerun-sdk")
 
 
 def package_versions() -> dict[str, str]:
+    """The versions of Python and the packages a run depends on (read once per process)."""
+    return dict(_package_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _package_versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
@@ -114,6 +124,8 @@ def write_recording(path: Path, channels: dict[str, np.ndarray], car: CarGeometr
                     cones_hit=(), phase_band=None, units: dict | None = None) -> Path:
     """run.rrd, decimated to ``rate_hz``; optional reference paths (name -> (N, 2)), cones
     ((M, 2) centres, the touched ones in red) and the phase-plane band (A, B1, B2) per sample."""
+    from vehsim.rerun_log import write_rrd     # Rerun: imported when a recording is written
+
     t = channels["t"]
     rate_hz = recording_rate(t, rate_hz)
     step = decimation_step(t, rate_hz)

@@ -4,6 +4,7 @@ vehsim/scenarios)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from vehsim.errors import ConfigError
@@ -19,6 +20,15 @@ def _data_dir(name: str) -> Path:
 MODELS_DIR = _data_dir("models")
 SCENARIOS_DIR = _data_dir("scenarios")
 CAR14_XML = MODELS_DIR / "car14.xml"
+
+
+def cache_root() -> Path:
+    """Where vehsim caches what it computed (compiled kernels, plug-in descriptions):
+    ``$NUMBA_CACHE_DIR/vehsim`` if the user set one, else ``$XDG_CACHE_HOME`` (or ~/.cache)/vehsim."""
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if user:
+        return Path(user) / "vehsim"
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "vehsim"
 
 
 def is_file(path: str | Path) -> bool:

@@ -37,9 +37,18 @@ from vehsim.ecu_api import (ActuatorCommand, DriverDemand, GnssFix, PluginContex
 GROUPS = {"driver": "vehsim.drivers", "estimator": "vehsim.estimators", "controller": "vehsim.controllers"}
 
 
+_REGISTERED: dict[str, dict[str, Any]] = {}   # group -> entry points, read once per process
+
+
 def available(kind: str) -> dict[str, Any]:
-    """Registered plug-ins of ``kind`` ('driver' | 'estimator' | 'controller'): name -> entry point."""
-    return {ep.name: ep for ep in entry_points(group=GROUPS[kind])}
+    """Registered plug-ins of ``kind`` ('driver' | 'estimator' | 'controller'): name -> entry point.
+
+    Read from the installed packages' metadata once per process (15 lookups a run cost 0.1 s):
+    a package installed while a process runs is seen by the next one."""
+    group = GROUPS[kind]
+    if group not in _REGISTERED:
+        _REGISTERED[group] = {ep.name: ep for ep in entry_points(group=group)}
+    return dict(_REGISTERED[group])
 
 
 _IMPORT_PATH = re.compile(r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)*:[A-Za-z_]\w*(\.[A-Za-z_]\w*)*$")

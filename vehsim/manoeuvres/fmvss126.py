@@ -33,10 +33,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from vehsim.metrics import first_crossing
-from vehsim.output import markdown_rows
 from vehsim.vehicle import GRAVITY
 
 FREQUENCY = 0.7          # Hz, S7.9.1
@@ -240,6 +238,8 @@ def sine_with_dwell_metrics(t, steering_wheel_angle, yaw_rate, x, y, *, amplitud
         raise ValueError("record must contain the whole sine with dwell and 1.75 s after COS")
     # first yaw-rate peak (in the second half-cycle's direction) after the sign change
     seg = -s1 * r[after]
+    from scipy.signal import find_peaks   # 0.5 s of import: only when a run is evaluated
+
     peaks, _ = find_peaks(seg, prominence=0.01 * max(float(np.max(np.abs(r))), 1e-12))
     peaks = peaks[seg[peaks] > 0]
     kp = int(peaks[0]) if peaks.size else int(np.argmax(seg))
@@ -367,6 +367,8 @@ class ProcedureResult:
                 "result": self.verdict()}
 
     def markdown(self, title: str) -> str:
+        from vehsim.output import markdown_rows     # output imports Rerun: only when writing
+
         sis = ", ".join(f"{s.angle_deg:.1f} deg ({'left' if d > 0 else 'right'})"
                         for d, s in self.sis)
         head = f"# {title}: FMVSS 126 sine with dwell\n\n"

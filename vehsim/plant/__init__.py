@@ -31,10 +31,23 @@ Modules: :mod:`~vehsim.plant.layout` (packed vectors shared by kernel and plant)
 callback), :mod:`~vehsim.plant.plant` (the :class:`Plant` object).
 """
 
-from .kernel import STEP_ARRAYS, advance_actuators, finalize_row, step_kernel, tyre_kernel
+from .initial import InitialState
 from .layout import BAD_QACC, BODY_ON_GROUND, NOT_FINITE, OK, ROLLOVER, RUNAWAY, STATUS_TEXT
-from .plant import InitialState, Plant
-from .routing import attached
+
+# MuJoCo and the kernels load on first use: a submodule (vehsim.plant.step_limit, .initial)
+# is importable without them (a scenario loads, and a bad one fails, in well under a second).
+_LAZY = {"Plant": ".plant", "attached": ".routing", "STEP_ARRAYS": ".kernel", "advance_actuators": ".kernel",
+         "finalize_row": ".kernel", "step_kernel": ".kernel", "tyre_kernel": ".kernel"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = ["BAD_QACC", "BODY_ON_GROUND", "NOT_FINITE", "OK", "ROLLOVER", "RUNAWAY", "STATUS_TEXT",
            "STEP_ARRAYS", "InitialState", "Plant", "advance_actuators", "attached", "finalize_row",

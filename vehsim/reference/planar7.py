@@ -69,10 +69,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from vehsim.jitcache import numba  # numba, with the kernel cache keyed to this source
 from vehsim.tyre.magic_formula import (N_OUT, OUT_FX, OUT_FY, OUT_MX, OUT_MY, OUT_MZ, MagicFormulaTyre,
                                        effective_rolling_radius, static_deflection, steady_state)
 from vehsim.vehicle import GRAVITY, VehicleSpec

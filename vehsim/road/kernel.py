@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from vehsim.jitcache import numba  # numba, with the kernel cache keyed to this source
 from .primitives import Grade, RectZone, SineBumps, SplitZone, StepZone
 
 # --- kernel array layout ------------------------------------------------------------

@@ -59,9 +59,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from vehsim.jitcache import numba  # numba, with the kernel cache keyed to this source
 from vehsim.config import param
 from vehsim.errors import ConfigError
 

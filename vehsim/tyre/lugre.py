@@ -84,9 +84,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import numba
 import numpy as np
 
+from vehsim.jitcache import numba  # numba, with the kernel cache keyed to this source
 from vehsim.config import from_mapping, load_toml, param
 from vehsim.errors import ConfigError
 from vehsim.paths import MODELS_DIR

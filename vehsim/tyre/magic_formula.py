@@ -353,10 +353,18 @@ def _validate(path, p: np.ndarray) -> None:
 def static_deflection(tyre: MagicFormulaTyre, fz: float) -> float:
     """Radial deflection [m] that carries ``fz`` [N] at rest: the tyre's own (possibly
     nonlinear) vertical force law, :func:`vertical_force`, inverted."""
-    from scipy.optimize import brentq   # 0.8 s to import: only where a deflection is solved
-
-    return brentq(lambda rho: vertical_force(tyre.p, rho, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) - fz,
-                  1e-12, 0.5 * tyre.unloaded_radius, xtol=1e-13)
+    # Bisection, not scipy's brentq: the force rises with deflection, 43 halvings reach 1e-13 m,
+    # and every run solves this while importing scipy.optimize would take 0.3-0.8 s.
+    lo, hi = 1e-12, 0.5 * tyre.unloaded_radius
+    if vertical_force(tyre.p, hi, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) < fz:
+        raise ValueError(f"the tyre cannot carry {fz:g} N within half its radius")
+    while hi - lo > 1e-13:
+        mid = 0.5 * (lo + hi)
+        if vertical_force(tyre.p, mid, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) < fz:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 def cornering_stiffness(tyre: MagicFormulaTyre, fz) -> np.ndarray:

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from vehsim.jitcache import numba  # numba, with the kernel cache keyed to this source
 from .mfeval_defaults import PARAMETERS
 
 # --------------------------------------------------------------------------

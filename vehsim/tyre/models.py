@@ -45,24 +45,14 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from vehsim.config import param
 from vehsim.errors import ConfigError
 from vehsim.tyre.dahl import DAHL_N_STATE, DahlTyreParams
 from vehsim.tyre.lugre import LUGRE_LUMPED_N_STATE, LuGreTyreParams, load_lugre_sets, steady_curve
 from vehsim.tyre.magic_formula import MagicFormulaTyre, cornering_stiffness
+from vehsim.tyre.model_names import TYRE_MODEL_USE, TYRE_MODELS  # noqa: F401  (re-exported)
 from vehsim.tyre.transient import MFT_N_STATE, TransientParams
-
-TYRE_MODELS = ("mf", "mf_transient", "dahl", "lugre", "lugre_distributed")
-TYRE_MODEL_USE = {   # what each is for (``vehsim list``)
-    "mf": "steady Magic Formula of the .tir: handling and longitudinal (no static friction)",
-    "mf_transient": "MF with relaxation lengths: handling, low speed and standstill",
-    "dahl": "Dahl friction: standstill and longitudinal studies only (no slip stiffness; "
-            "warns when a run steers)",
-    "lugre": "lumped LuGre: longitudinal curve from lugre_set, cornering stiffness from the .tir",
-    "lugre_distributed": "distributed LuGre: as lugre, contact patch in cells",
-}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -112,6 +102,8 @@ def lateral_lugre(lugre: LuGreTyreParams, tyre: MagicFormulaTyre, distributed: b
     def cost(log_sigma0):
         trial = replace(lugre, sigma0_y=math.exp(log_sigma0))
         return float(np.sum((np.abs(steady_curve(trial, form, tan_a, FIT_VX, "y")) - ref) ** 2))
+
+    from scipy.optimize import minimize_scalar   # 0.3 s of import: only when fitting
 
     fit = minimize_scalar(cost, bounds=(0.0, math.log(1e4)), method="bounded", options={"xatol": 1e-4})
     # Load sensitivity: |Kya| / Fz ~ Fz^-q over 0.5-1.5 FNOMIN (least squares in logs).

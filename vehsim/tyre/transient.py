@@ -67,9 +67,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
+from vehsim.jitcache import numba  # numba, with the kernel cache keyed to this source
 from vehsim.config import param
 
 from .dahl import DYN_OUT_DFX_DVSX, DYN_OUT_DFY_DVSY, DYN_OUT_FX, DYN_OUT_FY, DYN_OUT_MZ, N_DYN_OUT
