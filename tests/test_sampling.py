@@ -104,5 +104,35 @@ def test_mass_scale_is_a_payload_on_the_car_not_the_ecu():
     assert sc.vehicle.mass.sprung - base.vehicle.mass.sprung == pytest.approx(0.1 * base.vehicle.mass.total)
     assert sc.calibration.vehicle.mass.total == base.calibration.vehicle.mass.total
     with pytest.raises(ConfigError) as err:
-        vehsim.load_scenario(SCENARIOS / "straight_coast.toml", mass_scale=0.9)
+        vehsim.load_scenario(SCENARIOS / "straight_coast.toml", mass_scale=0.4)
     assert err.value.field == "mass_scale"
+
+
+@pytest.mark.parametrize("scale", [0.85, 0.95, 1.1])
+def test_mass_scale_scales_the_body_like_its_own_mass(scale):
+    """Payload on (or off) the body, distributed like the body: the MuJoCo body's roll, pitch
+    and own yaw inertia all scale with the sprung mass (so it stays a physical rigid body,
+    A + B >= C, as the nominal car is), and the total yaw inertia is the corners' part plus the
+    body's about the total CG (parallel axes), by hand here."""
+    import numpy as np
+
+    from vehsim.model import build_spec
+    from vehsim.vehicle import WHEEL_DIAMETRAL_SHARE
+
+    base = vehsim_scenario("dlc_72_mu0p8")
+    sc = vehsim_scenario("dlc_72_mu0p8", mass_scale=scale)
+    m0, m = base.vehicle.mass, sc.vehicle.mass
+    ratio = m.sprung / m0.sprung
+    assert m.total == pytest.approx(scale * m0.total)
+    nominal = np.array(build_spec(base.vehicle, base.tyre)[0].body("chassis").inertia)
+    scaled = np.array(build_spec(sc.vehicle, sc.tyre)[0].body("chassis").inertia)
+    np.testing.assert_allclose(scaled, ratio * nominal, rtol=1e-12)
+    xy, m_u = sc.vehicle.wheel_xy, sc.vehicle.unsprung_masses
+    corners = (m_u * (xy ** 2).sum(axis=1)).sum() + 4 * WHEEL_DIAMETRAL_SHARE * sc.vehicle.wheel.spin_inertia
+    body_cg = -(m_u[:, None] * xy).sum(axis=0) / m.sprung
+    assert m.yaw_inertia == pytest.approx(corners + m.sprung * (body_cg @ body_cg) + scaled[2], rel=1e-12)
+
+
+def vehsim_scenario(name, **overrides):
+    import vehsim
+    return vehsim.load_scenario(SCENARIOS / f"{name}.toml", **overrides)

@@ -58,16 +58,24 @@ class EcuTable:
 
 
 def scaled_mass(vehicle: VehicleSpec, scale: float) -> VehicleSpec:
-    """``vehicle`` with its total mass times ``scale``: the extra mass is payload on the body
-    (sprung mass += (scale - 1) x total), and the inertias scale by ``scale`` (a load
-    distributed like the car's own mass); unsprung masses and the CG position are unchanged."""
+    """``vehicle`` with its total mass times ``scale`` (above or below 1): the difference is
+    payload on the body, distributed like the body's own mass, so the body's inertias (roll,
+    pitch and its own yaw inertia) scale with the sprung mass; the unsprung masses and the
+    total CG are unchanged. The total yaw inertia follows: the corners' part, the body's own
+    part scaled, and the body's (moved) offset from the total CG. Scaling the body alike keeps
+    it a physical rigid body (its inertias' triangle inequality holds as for the nominal car)."""
     if scale == 1.0:
         return vehicle
     m = vehicle.mass
-    extra = (scale - 1.0) * m.total
-    mass = dataclasses.replace(m, total=m.total + extra, sprung=m.sprung + extra,
-                               yaw_inertia=m.yaw_inertia * scale, roll_inertia=m.roll_inertia * scale,
-                               pitch_inertia=m.pitch_inertia * scale)
+    sprung = m.sprung + (scale - 1.0) * m.total
+    if sprung <= 0.0:
+        raise ValueError(f"mass_scale {scale:g} removes more than the body's mass")
+    ratio = sprung / m.sprung
+    loaded = dataclasses.replace(vehicle, mass=dataclasses.replace(m, total=scale * m.total, sprung=sprung))
+    c = loaded.sprung_cg_xy
+    yaw = vehicle.corner_yaw_inertia + sprung * float(c @ c) + ratio * vehicle.sprung_yaw_inertia
+    mass = dataclasses.replace(loaded.mass, yaw_inertia=yaw, roll_inertia=m.roll_inertia * ratio,
+                               pitch_inertia=m.pitch_inertia * ratio)
     return dataclasses.replace(vehicle, mass=mass)
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from vehsim.errors import ConfigError
 from vehsim.paths import CAR14_XML
 from vehsim.tyre.magic_formula import MagicFormulaTyre, static_deflection
-from vehsim.vehicle import GRAVITY, WHEELS, VehicleSpec
+from vehsim.vehicle import GRAVITY, WHEEL_DIAMETRAL_SHARE, WHEELS, VehicleSpec
 
 KNUCKLE_MASS = 1.0  # kg, the steered part between upright and wheel (part of the unsprung mass)
 # Bump and rebound stops: a stiff, critically damped limit (time constant 5 ms).
@@ -97,15 +97,12 @@ def build_spec(vehicle: VehicleSpec, tyre: MagicFormulaTyre,
     # Sprung-mass yaw inertia: the total Iz less what the corners contribute about the CG.
     m_u = vehicle.unsprung_masses
     w = vehicle.wheel
-    wheel_izz = 0.55 * w.spin_inertia
-    corner_iz = (m_u * (geo.wheel_centres[:, 0] ** 2 + geo.wheel_centres[:, 1] ** 2)).sum()
-    corner_iz += 4 * wheel_izz
-    sprung_iz = (vehicle.mass.yaw_inertia - corner_iz
-                 - vehicle.mass.sprung * (geo.sprung_cg[0] ** 2 + geo.sprung_cg[1] ** 2))
+    wheel_izz = WHEEL_DIAMETRAL_SHARE * w.spin_inertia
+    sprung_iz = vehicle.sprung_yaw_inertia
     if sprung_iz <= 0.1 * vehicle.mass.yaw_inertia:
         raise ConfigError(vehicle.source, "mass.yaw_inertia", vehicle.mass.yaw_inertia,
                           f"too small for the unsprung masses at the corners (they alone give "
-                          f"{corner_iz:.0f} kg m^2)")
+                          f"{vehicle.corner_yaw_inertia:.0f} kg m^2)")
     chassis.inertia = [vehicle.mass.roll_inertia, vehicle.mass.pitch_inertia, sprung_iz]
 
     body_geom = spec.geom("body")

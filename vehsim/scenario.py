@@ -44,7 +44,7 @@ from vehsim.manoeuvres.iso4138 import circle_path
 from vehsim.manoeuvres.loop import ISO3888_1_LENGTH, dlc_loop_path, lap_length
 from vehsim.metrics import PhasePlaneBand
 from vehsim.paths import is_file, resolve_tyre  # resolve_tyre: callers import it from here
-from vehsim.plant import InitialState
+from vehsim.plant.initial import InitialState
 from vehsim.plant.step_limit import check_step
 from vehsim.plugins import create
 from vehsim.road import Road, bundled_roads, load_road
@@ -267,12 +267,10 @@ class ScenarioFile:
     description: str = ""
     vehicle: str
     vehicle_set: dict = field(default_factory=dict)
-    # at least 1: a payload; below 1 the scaled inertias of seed000_ev's body break MuJoCo's
-    # A + B >= C (its sprung yaw inertia is the total's less the corners', which do not scale)
-    mass_scale: float = param(1.0, lo=1.0, hi=2.0,
+    mass_scale: float = param(1.0, lo=0.5, hi=2.0,
                               doc="the car's mass = mass_scale x its vehicle file's (after vehicle_set): "
-                                  "payload on the body, sprung mass and body inertias scaled with it "
-                                  "(the car, never the ECU: that is ecu.mass_scale)")
+                                  "payload on the body (or taken off it, below 1), the body's inertias "
+                                  "scaled with its mass (the car, never the ECU: that is ecu.mass_scale)")
     tyre: TyreChoice = TyreChoice()
     road: Any = "dry_asphalt"
     duration: float = param(unit="s", lo=0.001, hi=36000.0)

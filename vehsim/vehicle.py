@@ -23,6 +23,7 @@ from vehsim.paths import MODELS_DIR, is_file
 
 WHEELS = ("fl", "fr", "rl", "rr")
 GRAVITY = 9.81  # m/s^2, the value car14.xml uses
+WHEEL_DIAMETRAL_SHARE = 0.55  # a wheel's inertia about a diameter / about its spin axis [-]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -187,6 +188,27 @@ class VehicleSpec:
         """(4,) unsprung mass per corner [kg]."""
         f, r = self.suspension.front.unsprung_mass, self.suspension.rear.unsprung_mass
         return np.array([f, f, r, r])
+
+    @property
+    def corner_yaw_inertia(self) -> float:
+        """What the four corners (unsprung masses at the wheel centres, and the wheels about a
+        diameter) add to the total yaw inertia about the CG [kg m^2]."""
+        xy = self.wheel_xy
+        return float((self.unsprung_masses * (xy[:, 0] ** 2 + xy[:, 1] ** 2)).sum()
+                     + 4 * WHEEL_DIAMETRAL_SHARE * self.wheel.spin_inertia)
+
+    @property
+    def sprung_cg_xy(self) -> np.ndarray:
+        """(2,) the sprung mass's CG in the plane relative to the total CG [m]: where it must be
+        for the corners and the body to balance about the total CG."""
+        return -(self.unsprung_masses[:, None] * self.wheel_xy).sum(axis=0) / self.mass.sprung
+
+    @property
+    def sprung_yaw_inertia(self) -> float:
+        """The body's yaw inertia about its own CG [kg m^2]: the total less the corners' and the
+        body's offset from the total CG (parallel axes)."""
+        c = self.sprung_cg_xy
+        return self.mass.yaw_inertia - self.corner_yaw_inertia - self.mass.sprung * float(c @ c)
 
     @property
     def static_wheel_loads(self) -> np.ndarray:
