@@ -12,8 +12,9 @@
                     [--generations N] [--population N] [--report DIR] [--quiet]
     vehsim bench [--json] [--scenario S] [--duration S] [--ecu-scenario S] [--no-ecu]
     vehsim validate [--out DIR] [--quick]
-    vehsim sweep SCENARIO --grid key.path=v1,v2 [--grid ...] [--jobs N] [--out DIR]
-    vehsim sweep SCENARIO --sample key.path=uniform:LO:HI [--sample ...] --samples N --seed S
+    vehsim sweep SCENARIO --grid key.path=v1,v2 [--grid ...] [--set key.path=value ...] [--jobs N]
+                 [--backend local|ray] [--ray-address ADDR] [--out DIR] [--quiet]
+    vehsim sweep SCENARIO --sample key.path=uniform:LO:HI [--sample ...] --samples N --seed S [...]
     vehsim compare RUN_DIR... [--out DIR]
     vehsim search-speed SCENARIO --lo KPH --hi KPH [--tol KPH] [--out DIR] [--set ...] [--quiet]
     vehsim fmvss126 [--vehicle V] [--out DIR] [--directions both|left|right] [--sis-repeats N]
@@ -143,8 +144,8 @@ def cmd_ecu_serve(args) -> int:
 
 def cmd_list(args) -> int:
     from vehsim.paths import MODELS_DIR
-    from vehsim.plugins import GROUPS, available, describe
-    from vehsim.tyre.models import TYRE_MODEL_USE
+    from vehsim.plugin_index import describe_all
+    from vehsim.tyre.model_names import TYRE_MODEL_USE
     from vehsim.vehicle import list_vehicles
 
     print("vehicles: ", ", ".join(list_vehicles()))
@@ -154,13 +155,14 @@ def cmd_list(args) -> int:
     for name, use in TYRE_MODEL_USE.items():
         print(f"  {name:18s} {use}")
     print("scenarios:", ", ".join(sorted(p.stem for p in SCENARIOS_DIR.glob("*.toml"))))
-    for kind in GROUPS:
+    for kind, described in describe_all().items():
         print(f"{kind}s:")
-        for name in sorted(available(kind)) or ["(none)"]:
-            if name == "(none)":
-                print("  (none)")
+        if not described:
+            print("  (none)")
+        for name, d in described.items():
+            if "error" in d:
+                print(f"  {name:16s} (cannot be described: {d['error']})")
                 continue
-            d = describe(kind, name)
             print(f"  {name:16s} {d['summary']} ({len(d['options'])} options)")
             if d.get("outputs"):
                 outputs = ", ".join(f"{o['name']} [{o['unit']}]" for o in d["outputs"])
@@ -267,7 +269,7 @@ def cmd_bench(args) -> int:
 
 def cmd_sweep(args) -> int:
     from vehsim.sampling import draw_points, parse_sample
-    from vehsim.study import parse_grid, sweep
+    from vehsim.study import MAX_STUDY_RUNS, parse_grid, study_runs, sweep
 
     path = resolve_scenario(args.scenario)
     grid = parse_grid(args.grid or [], _value)
@@ -280,10 +282,15 @@ def cmd_sweep(args) -> int:
         samples = draw_points([parse_sample(s, _value) for s in args.sample],
                               100 if args.samples is None else args.samples, args.seed)
     rows = sweep(path, grid, Path(args.out or Path("runs") / f"sweep_{path.stem}"), jobs=args.jobs,
-                 progress=not args.quiet and sys.stderr.isatty(), samples=samples)
+                 progress=not args.quiet and sys.stderr.isatty(), samples=samples, backend=args.backend,
+                 ray_address=args.ray_address, fixed=_parse_sets(args.set))
     failed = [r for r in rows if r["status"] != "ok"]
     if not args.quiet:
-        print(f"{len(rows)} runs, {len(failed)} failed; summary in {Path(rows[0]['run_dir']).parent}/summary.csv")
+        out = Path(rows[0]["run_dir"]).parent
+        print(f"{len(rows)} runs, {len(failed)} failed; summary in {out}/summary.csv")
+        recorded = len(study_runs(rows))
+        if recorded == MAX_STUDY_RUNS and len(rows) > MAX_STUDY_RUNS:
+            print(f"study.rrd: the first {MAX_STUDY_RUNS} runs (of {len(rows)}; every row is in summary.csv)")
     return 1 if failed else 0
 
 
@@ -423,8 +430,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a sampled field: uniform:LO:HI, normal:MEAN:SD, integer:LO:HI, choice:A,B,C (repeatable)")
     s.add_argument("--samples", type=int, help="Monte Carlo samples (default 100 with --sample)")
     s.add_argument("--seed", type=int, default=0, help="the samples' seed (default 0)")
-    s.add_argument("--jobs", type=int, default=1, help="parallel processes")
-    s.add_argument("--out", help="directory (default runs/sweep_<scenario>)")
+    s.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                   help="a fixed value for every point, e.g. output.rrd=false (repeatable; not a column)")
+    s.add_argument("--jobs", type=int, default=1,
+                   help="parallel processes (local), or concurrent tasks (ray); default 1")
+    s.add_argument("--backend", default="local",
+                   help="local (default: processes on this machine) or ray (Ray tasks; "
+                        'pip install "vehsim[ray]")')
+    s.add_argument("--ray-address", help="the Ray cluster, e.g. HEAD_IP:6379 or auto (default: "
+                                         "$RAY_ADDRESS, else a local Ray with --jobs CPUs)")
+    s.add_argument("--out", help="directory (default runs/sweep_<scenario>; with Ray on several "
+                                 "nodes, on a filesystem they all mount)")
     s.add_argument("--quiet", action="store_true")
     s.set_defaults(func=cmd_sweep)
 

@@ -1,11 +1,12 @@
 """Studies over runs: ``vehsim sweep`` (a grid of scenario variants, and Monte Carlo samples of
-any field, :mod:`vehsim.sampling`, in parallel) and
-``vehsim compare`` (a metrics table and overlay plots of finished runs).
+any field, :mod:`vehsim.sampling`, in parallel on this machine or on Ray: :mod:`vehsim.backends`)
+and ``vehsim compare`` (a metrics table and overlay plots of finished runs).
 
 A run directory is what :func:`vehsim.run` writes: ``timeseries.parquet``, ``metrics.json``,
 ``run.rrd``. Both commands only read and write those, so they work on runs made by the CLI,
 by scripts or by a sweep alike. Both also write ``study.rrd`` (:func:`write_study_rrd`): the
-runs side by side in one Rerun recording (``rerun study.rrd``).
+runs side by side in one Rerun recording (``rerun study.rrd``); a sweep's holds its first
+:data:`MAX_STUDY_RUNS` runs.
 """
 
 from __future__ import annotations
@@ -15,13 +16,12 @@ import itertools
 import json
 import math
 import re
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from vehsim.api import run
+from vehsim.backends import BackendOptions, Task, overrides, run_tasks
 from vehsim.derived import beta_rate
 from vehsim.errors import ConfigError
 from vehsim.model import body_box
@@ -35,10 +35,24 @@ COMPARE_CHANNELS = (("yaw_rate", "yaw rate [rad/s]"), ("ay", "lateral accelerati
                     ("beta", "sideslip [rad]"), ("speed", "speed [m/s]"),
                     ("steer_fl", "front-left road-wheel steer [rad]"), ("ax", "longitudinal acceleration [m/s^2]"))
 STUDY_RRD = "study.rrd"
-MAX_JOBS = 256      # sweep processes
 MAX_POINTS = 10000  # grid points of one sweep
 STUDY_RATE_HZ = 200.0  # Hz, samples per second kept in study.rrd (as a run's rrd_rate_hz)
+MAX_STUDY_RUNS = 50    # runs of a sweep in its study.rrd (the first ones; summary.csv has all)
+# all that study.rrd shows of a run (write_study_recording): a sweep reads only these columns
+STUDY_COLUMNS = tuple(dict.fromkeys(
+    ["t", *(c for c, _ in COMPARE_CHANNELS), "x", "y", "z", "roll", "pitch", "yaw", "beta", "beta_rate"]))
 MAX_DISTRIBUTION_PLOTS = 12  # histograms in a Monte Carlo sweep's distributions.png
+
+
+def _progress_bar(total: int, desc: str):
+    """A sweep's tqdm bar, without tqdm's monitor thread: the local backend forks its workers
+    while the bar exists, and a process should not fork with a thread running."""
+    from tqdm import tqdm
+
+    class Bar(tqdm):
+        monitor_interval = 0
+
+    return Bar(total=total, unit="run", desc=desc)
 
 
 # ---- sweep ------------------------------------------------------------------------------------
@@ -60,75 +74,79 @@ def _label(point: dict[str, Any]) -> str:
     return re.sub(r"[^A-Za-z0-9_.=-]+", "", text) or "run"
 
 
-def _run_point(scenario_path: str, point: dict[str, Any], out: str) -> dict[str, Any]:
-    """One grid point in a worker process: run it, return its row of the summary."""
-    row: dict[str, Any] = dict(point)
-    try:
-        res = run(load_scenario(scenario_path, point), out)
-        row["status"] = res.status
-        row["failure"] = res.failure["cause"] if res.failure else ""
-        for key, metric in res.metrics["metrics"].items():
-            row[f"{key} [{metric['unit']}]"] = metric["value"]
-        row["real_time_factor"] = res.metrics["real_time_factor"]["value"]
-    except Exception as exc:  # a failed point is recorded; the sweep goes on
-        row["status"] = "failed"
-        row["failure"] = f"{type(exc).__name__}: {exc}"
-    row["run_dir"] = out
-    return row
-
-
 def sweep(scenario_path: Path, grid: dict[str, list[Any]], out_dir: Path, jobs: int = 1,
-          progress: bool = True, samples: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
+          progress: bool = True, samples: list[dict[str, Any]] | None = None, *,
+          backend: str = "local", ray_address: str | None = None,
+          fixed: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """Run every combination of the grid (one run directory each) and write the summary
     table ``summary.csv`` and ``summary.parquet`` in ``out_dir``. Returns the rows.
     ``samples``: Monte Carlo points (:func:`vehsim.sampling.draw_points`), each run at every
     grid point (the same draws at each: common random numbers); then ``summary_stats.csv``
     and ``distributions.png`` give the metrics' distributions over the ok runs, and a sample
-    the scenario rejects is a failed row, not an error. ``jobs``: parallel processes, 1 to
-    :data:`MAX_JOBS`; at most :data:`MAX_POINTS` points."""
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= MAX_JOBS:
-        raise ConfigError("vehsim sweep", "--jobs", jobs, f"allowed [1, {MAX_JOBS}] (parallel processes)")
+    the scenario rejects is a failed row, not an error. ``fixed``: overrides of every point
+    (``--set``; not columns of the summary). ``backend`` (``"local"`` or ``"ray"``),
+    ``jobs`` (parallel processes or concurrent Ray tasks, 1 to ``backends.MAX_JOBS``) and
+    ``ray_address``: where the runs execute (:mod:`vehsim.backends`); the rows are the same
+    whichever. At most :data:`MAX_POINTS` points. ``study.rrd`` holds the first
+    :data:`MAX_STUDY_RUNS` recorded runs (:func:`study_runs`); the summary has every row.
+    Stopped by SIGINT / SIGTERM, the sweep writes the summary of the runs it finished, then
+    raises."""
+    options = BackendOptions(backend, jobs, ray_address)
+    fixed = dict(fixed or {})
     size = math.prod(len(v) for v in grid.values()) * len(samples or [{}])
     if size > MAX_POINTS:
         raise ConfigError("vehsim sweep", "--grid", f"{size} points", f"at most {MAX_POINTS} points")
+    options.check()
     # Validate every grid point before anything runs (bad input: a clear error, nothing lost).
     grid_points = [dict(zip(grid, values)) for values in itertools.product(*grid.values())]
-    for point in grid_points:
-        load_scenario(scenario_path, point)
+    nominal = [Task(-1, str(scenario_path), g, "", fixed) for g in grid_points]
+    for task in nominal:
+        load_scenario(scenario_path, overrides(task))
     points = [g | s for g in grid_points for s in (samples or [{}])]
     out_dir.mkdir(parents=True, exist_ok=True)
     per_grid = len(samples or [{}])
     dirs = [str(out_dir / (f"{i:03d}_{_label(p)}" if not samples else
                            f"{i:04d}_{_label(grid_points[i // per_grid]) if grid else 'sample'}"))
             for i, p in enumerate(points)]
+    tasks = [Task(i, str(scenario_path), p, d, fixed) for i, (p, d) in enumerate(zip(points, dirs))]
     rows: list[dict[str, Any] | None] = [None] * len(points)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(points), unit="run", desc=f"sweep {scenario_path.stem}")
-    if jobs <= 1:
-        for i, (p, d) in enumerate(zip(points, dirs)):
-            rows[i] = _run_point(str(scenario_path), p, d)
-            if bar is not None:
-                bar.update()
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_run_point, str(scenario_path), p, d): i
-                       for i, (p, d) in enumerate(zip(points, dirs))}
-            for fut in as_completed(futures):
-                rows[futures[fut]] = fut.result()
-                if bar is not None:
-                    bar.update()
-    if bar is not None:
-        bar.close()
+    bar = _progress_bar(len(points), f"sweep {scenario_path.stem}") if progress else None
+
+    def on_row(i: int, row: dict[str, Any]) -> None:
+        rows[i] = row | {"run_dir": dirs[i]}
+        if bar is not None:
+            bar.update()
+
+    try:
+        run_tasks(tasks, options, on_row, warm=nominal[0])   # the first grid point, validated
+    except BaseException:   # Ctrl-C, or a backend that stopped: keep the rows there are
+        _write_summary(out_dir, [r for r in rows if r is not None], bool(samples))
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
     done = [r for r in rows if r is not None]
-    _write_table(out_dir / "summary", done)
-    if samples:
-        _write_distributions(out_dir, done)
-    recorded = [Path(d) for d in dirs if (Path(d) / "timeseries.parquet").is_file()]
+    _write_summary(out_dir, done, bool(samples))
+    recorded = study_runs(done)
     if recorded:
-        write_study_rrd(recorded, out_dir / STUDY_RRD)
+        write_study_rrd(recorded, out_dir / STUDY_RRD, columns=STUDY_COLUMNS)
     return done
+
+
+def study_runs(rows: list[dict[str, Any]]) -> list[Path]:
+    """The run directories of a sweep's ``study.rrd``: the first :data:`MAX_STUDY_RUNS` (in
+    point order) that recorded a ``timeseries.parquet``. A viewer of a thousand overlaid runs
+    shows nothing, and every run costs the writer ~0.1 s and the file ~1 MB."""
+    recorded = (Path(r["run_dir"]) for r in rows if (Path(r["run_dir"]) / "timeseries.parquet").is_file())
+    return list(itertools.islice(recorded, MAX_STUDY_RUNS))
+
+
+def _write_summary(out_dir: Path, rows: list[dict[str, Any]], monte_carlo: bool) -> None:
+    if not rows:
+        return
+    _write_table(out_dir / "summary", rows)
+    if monte_carlo:
+        _write_distributions(out_dir, rows)
 
 
 def _write_distributions(out_dir: Path, rows: list[dict[str, Any]]) -> None:
@@ -144,16 +162,24 @@ def _write_distributions(out_dir: Path, rows: list[dict[str, Any]]) -> None:
         w.writeheader()
         w.writerows(stats)
         w.writerow({"metric": "failed samples", "n": failed})
-    # what the samples change: not the wall-clock timings, not round-off around zero
-    varying = [s for s in stats if not s["metric"].startswith("ecu_")
-               and s["max"] - s["min"] > 1e-6 * max(abs(s["max"]), abs(s["min"]), 1e-3)][:MAX_DISTRIBUTION_PLOTS]
+    ok = [r for r in rows if r.get("status") == "ok"]
+    # what the samples change: not the wall-clock timings, not round-off around zero, and a
+    # metric once (the four wheels' equal chattering of an equal torque split is one panel)
+    varying, seen = [], set()
+    for s in stats:
+        if s["metric"].startswith("ecu_") or not s["max"] - s["min"] > 1e-6 * max(abs(s["max"]), abs(s["min"]), 1e-3):
+            continue
+        values = tuple(r.get(s["metric"]) for r in ok)
+        if values not in seen:
+            seen.add(values)
+            varying.append(s)
+    varying = varying[:MAX_DISTRIBUTION_PLOTS]
     if not varying:
         return
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    ok = [r for r in rows if r.get("status") == "ok"]
     cols = 3 if len(varying) > 2 else len(varying)
     nrows = -(-len(varying) // cols)
     fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.0 * nrows), squeeze=False)
@@ -191,8 +217,9 @@ def _write_table(stem: Path, rows: list[dict[str, Any]]) -> None:
 
 
 # ---- compare ----------------------------------------------------------------------------------
-def load_run(run_dir: Path) -> tuple[dict, dict[str, np.ndarray]]:
-    """metrics.json and the channels of a run directory."""
+def load_run(run_dir: Path, columns=None) -> tuple[dict, dict[str, np.ndarray]]:
+    """metrics.json and the channels of a run directory (``columns``: only those of them
+    that it has)."""
     import pyarrow.parquet as pq
 
     run_dir = Path(run_dir)
@@ -201,7 +228,10 @@ def load_run(run_dir: Path) -> tuple[dict, dict[str, np.ndarray]]:
         if not p.is_file():
             raise ConfigError(run_dir, "<run directory>", str(p), "a run directory written by vehsim run")
     metrics = json.loads(metrics_path.read_text())
-    table = pq.read_table(parquet_path)
+    if columns is not None:
+        names = set(pq.read_schema(parquet_path).names)
+        columns = [c for c in columns if c in names]
+    table = pq.read_table(parquet_path, columns=columns)
     return metrics, {name: table.column(name).to_numpy() for name in table.column_names}
 
 
@@ -323,14 +353,16 @@ def _body_half_size(vehicle_name: str) -> tuple[float, float, float]:
 
 
 def write_study_rrd(run_dirs: list[Path], path: Path, *, rate_hz: float = STUDY_RATE_HZ,
-                    loaded: list[tuple[dict, dict[str, np.ndarray]]] | None = None) -> Path:
+                    loaded: list[tuple[dict, dict[str, np.ndarray]]] | None = None,
+                    columns=None) -> Path:
     """One Rerun recording with every run of a study side by side (``runs/<label>/...``, label =
     run directory name): their key channels (``COMPARE_CHANNELS``) overlaid, one view each,
     every trajectory and car in one 3D view and every beta-beta_rate trajectory in one phase
-    plane. ``loaded``: the runs' (metrics, channels) when already read. Runs without samples
-    are left out. Open with ``rerun study.rrd``."""
+    plane. ``loaded``: the runs' (metrics, channels) when already read; else ``columns``:
+    the channels to read (:data:`STUDY_COLUMNS`: all it shows; default every one). Runs
+    without samples are left out. Open with ``rerun study.rrd``."""
     run_dirs = [Path(d) for d in run_dirs]
-    loaded = loaded if loaded is not None else [load_run(d) for d in run_dirs]
+    loaded = loaded if loaded is not None else [load_run(d, columns) for d in run_dirs]
     runs = []
     for label, (_, ch) in zip(_unique_labels(run_dirs), loaded):
         if ch["t"].size == 0:
