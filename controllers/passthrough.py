@@ -23,6 +23,20 @@ def driver_command(demand: DriverDemand, share: np.ndarray, steering_ratio: floa
                            steer_front=demand.steering_wheel_angle / steering_ratio, steer_rear=0.0)
 
 
+class CommandFromDriver:
+    """What a layer that accepts a DriverDemand directly starts from: an ActuatorCommand as
+    it is, a DriverDemand as the pass-through's command (:func:`driver_command`) for the
+    context's vehicle (its driven wheels' shares and steering ratio)."""
+
+    def __init__(self, ctx: PluginContext):
+        self.share, self.steering_ratio = driven_share(ctx), ctx.vehicle.steering.ratio
+
+    def __call__(self, upstream: ActuatorCommand | DriverDemand) -> ActuatorCommand:
+        if isinstance(upstream, DriverDemand):
+            return driver_command(upstream, self.share, self.steering_ratio)
+        return upstream
+
+
 def driven_share(ctx: PluginContext) -> np.ndarray:
     """Each wheel's share of the torque demand (4,): equal over the driven wheels."""
     driven = ctx.vehicle.motor.wheel_mask
@@ -40,12 +54,9 @@ class PassThrough:
 
     def __init__(self, options: RateOptions = RateOptions()):
         self.rate_hz = options.rate_hz
-        self._share = np.full(4, 0.25)
-        self._ratio = 16.0
 
     def reset(self, ctx: PluginContext) -> None:
-        self._share = driven_share(ctx)
-        self._ratio = ctx.vehicle.steering.ratio
+        self._command = CommandFromDriver(ctx)
 
     def update(self, t, sensors, inputs, upstream: DriverDemand, demand: DriverDemand):
-        return driver_command(upstream, self._share, self._ratio), {}
+        return self._command(upstream), {}

@@ -314,7 +314,7 @@ class EcuStack:
             demand = self._call(self._driver_label, self._driver_limit, self.driver.update, t, own)
             self._driver_ns += time.perf_counter_ns() - t0
             self._driver_updates += 1
-            if type(demand) is not DriverDemand and not isinstance(demand, DriverDemand):
+            if not isinstance(demand, DriverDemand):
                 raise PluginError(f"{self._driver_label} returned {type(demand).__name__}, not a DriverDemand")
             _write_checked(demand, self.driver_log.row, self._driver_label)
             self.demand = demand

@@ -244,7 +244,6 @@ class SensorSuite:
         self._normals = np.empty(0)
         self._n_used = 0
         self._fix: GnssFix | None = None
-        self._gnss = self._slots[3] if g.enabled else None
         # the kernel's arguments that stay the same array objects for the whole run
         self._kernel_args = (dt, self._col, self._pos, self._grp, self._bias, self._noise, self._quantum,
                              self._every, self._lag, self._state, *self._slots, self._values)

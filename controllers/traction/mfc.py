@@ -56,7 +56,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.common.wheel_dynamics import adhesion_inertia, equivalent_mass
-from controllers.passthrough import driven_share, driver_command
+from controllers.passthrough import CommandFromDriver
 from controllers.traction.mtte import ONES, YawCoordination, measured_wheel_torque
 from vehsim.ecu_api import (
     ActuatorCommand,
@@ -129,15 +129,14 @@ class ModelFollowing:
         self.options, self.rate_hz = options, options.rate_hz
 
     def reset(self, ctx: PluginContext) -> None:
-        self._driver = (driven_share(ctx), ctx.vehicle.steering.ratio)
+        self._as_command = CommandFromDriver(ctx)
         self._yaw = YawCoordination(ctx, self.options.yaw_moment_limit)
         self._model = AdhesionModel(ctx.period, self.options.time_constant)
         self._out = [0.0] * 4
         self._sign = [0.0] * 4
 
     def update(self, t, sensors, inputs, upstream: ActuatorCommand, demand):
-        if isinstance(upstream, DriverDemand):
-            upstream = driver_command(upstream, *self._driver)
+        upstream = self._as_command(upstream)
         o, model, w = self.options, self._model, self._yaw.wheel
         measured = measured_wheel_torque(sensors, w.brake_gain, o.pressure_deadband, self._out)
         j_n = adhesion_inertia(w.inertia, w.radius, equivalent_mass(measured, w.mass)).tolist()

@@ -125,7 +125,7 @@ from controllers.common.wheel_dynamics import (
     friction_force,
     wheel_torque,
 )
-from controllers.passthrough import driven_share, driver_command
+from controllers.passthrough import CommandFromDriver
 from controllers.traction.coordination import yaw_moment_scale
 from vehsim.ecu_api import (
     ActuatorCommand,
@@ -247,7 +247,7 @@ class MaxTransmissibleTorque:
         self.options, self.rate_hz = options, options.rate_hz
 
     def reset(self, ctx: PluginContext) -> None:
-        self._driver = (driven_share(ctx), ctx.vehicle.steering.ratio)
+        self._as_command = CommandFromDriver(ctx)
         o = self.options
         self._yaw = YawCoordination(ctx, o.yaw_moment_limit)
         w = self._yaw.wheel
@@ -262,8 +262,7 @@ class MaxTransmissibleTorque:
         self._sign = [0.0] * 4
 
     def update(self, t, sensors, inputs, upstream: ActuatorCommand, demand):
-        if isinstance(upstream, DriverDemand):
-            upstream = driver_command(upstream, *self._driver)
+        upstream = self._as_command(upstream)
         o = self.options
         keep, period, armed, tf, af, df = self._keep, self._period, self._armed, self._tf, self._af, self._df
         gain = 1.0 - keep

@@ -119,7 +119,7 @@ from controllers.common.planar import (
     wheel_loads,
 )
 from controllers.common.wheel_dynamics import NominalWheel, friction_force
-from controllers.passthrough import driven_share, driver_command
+from controllers.passthrough import CommandFromDriver
 from controllers.traction.coordination import yaw_moment_scale
 from vehsim.ecu_api import (
     ActuatorCommand,
@@ -217,7 +217,7 @@ class SlipControl:
         self.options, self.rate_hz = options, options.rate_hz
 
     def reset(self, ctx: PluginContext) -> None:
-        self._driver = (driven_share(ctx), ctx.vehicle.steering.ratio)
+        self._as_command = CommandFromDriver(ctx)
         cal, o = ctx.calibration, self.options
         self._ctx, self._period = ctx, ctx.period
         self._wheel = w = NominalWheel.from_calibration(cal)
@@ -298,8 +298,7 @@ class SlipControl:
 
     # ---- update ---------------------------------------------------------------------------------
     def update(self, t, sensors, inputs, upstream: ActuatorCommand, demand):
-        if isinstance(upstream, DriverDemand):
-            upstream = driver_command(upstream, *self._driver)
+        upstream = self._as_command(upstream)
         o, w = self.options, self._wheel
         gain, radius = self._gain, self._radius
         p_up = [max(p, 0.0) for p in upstream.brake_pressure.tolist()]

@@ -81,7 +81,7 @@ import numpy as np
 from controllers.common.brake import BrakeLagModel
 from controllers.common.filters import FilteredDerivative
 from controllers.common.planar import longitudinal_acceleration, pitch_gradient
-from controllers.passthrough import driven_share, driver_command
+from controllers.passthrough import CommandFromDriver
 from vehsim.ecu_api import (
     ActuatorCommand,
     ConfigError,
@@ -147,7 +147,7 @@ class ThresholdAbs:
         self.options, self.rate_hz = options, options.rate_hz
 
     def reset(self, ctx: PluginContext) -> None:
-        self._driver = (driven_share(ctx), ctx.vehicle.steering.ratio)
+        self._as_command = CommandFromDriver(ctx)
         o, cal = self.options, ctx.calibration
         self._period = T = ctx.period
         self._radius = np.asarray(cal.tyre.rolling_radius, float).tolist()
@@ -242,8 +242,7 @@ class ThresholdAbs:
         return cmd
 
     def update(self, t, sensors, inputs, upstream: ActuatorCommand, demand):
-        if isinstance(upstream, DriverDemand):
-            upstream = driver_command(upstream, *self._driver)
+        upstream = self._as_command(upstream)
         o = self.options
         self._brake.advance()
         omega = sensors.wheel_speed.tolist()

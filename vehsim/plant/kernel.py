@@ -368,14 +368,15 @@ def finalize_last(st, sensordata, qvel, idx, act, row, rec, dt):
 
 
 @numba.njit(cache=True)
-def set_command(act, torque, brake_pressure, steer_front, steer_rear, max_pressure):
-    """The actuators' targets from an ECU command: wheel torques [N m] (4,), brake pressures
-    [bar] (4,, clipped to 0..``max_pressure``), front and rear road-wheel steer [rad]."""
+def set_command(act, torque, brake_pressure, steer_fl, steer_fr, steer_rl, steer_rr, max_pressure):
+    """The actuators' targets: wheel torques [N m] (4,), brake pressures [bar] (4,, clipped to
+    0..``max_pressure``), road-wheel steer angles [rad] (scalars: an ECU command has one per
+    axle, and no array is built for it)."""
     for i in range(4):
         act[A_TORQUE_CMD, i] = torque[i]
         act[A_PRESSURE_CMD, i] = min(max(brake_pressure[i], 0.0), max_pressure)
-    act[A_STEER_CMD, 0] = act[A_STEER_CMD, 1] = steer_front
-    act[A_STEER_CMD, 2] = act[A_STEER_CMD, 3] = steer_rear
+    act[A_STEER_CMD, 0], act[A_STEER_CMD, 1] = steer_fl, steer_fr
+    act[A_STEER_CMD, 2], act[A_STEER_CMD, 3] = steer_rl, steer_rr
 
 
 @numba.njit(cache=True)

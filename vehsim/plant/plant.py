@@ -19,8 +19,8 @@ from vehsim.vehicle import VehicleSpec
 
 from .kernel import STEP_ARRAY_NAMES, STEP_ARRAYS, finalize_last, set_command, step_kernel
 from .initial import InitialState  # noqa: F401  (re-exported: the plant's start state)
-from .layout import (A_BRAKE_GAIN, A_DRIVEN, A_ETA, A_PRESSURE_CMD, A_STEER_CMD, A_STEER_MAX,
-                     A_STEER_RATE, A_TORQUE, A_TORQUE_CMD, F_AERO_H, F_AERO_K, F_BRAKE_A, F_CAMBER,
+from .layout import (A_BRAKE_GAIN, A_DRIVEN, A_ETA, A_STEER_MAX,
+                     A_STEER_RATE, A_TORQUE, F_AERO_H, F_AERO_K, F_BRAKE_A, F_CAMBER,
                      F_DT, F_MIRROR, F_MU_TEST, F_N_TSTATE, F_PRESSURE, F_QSY1, F_SPIN_FILTER,
                      F_SPRUNG_COM, F_TYRE_MODEL, F_USE_MODE, F_VXLOW, I_CG_ACC, I_CHASSIS, I_CLOCK,
                      I_IMU_ACC, I_IMU_GYRO, I_KNUCKLE, I_SPIN_DOF, I_STEER_EQ, I_STEER_QPOS,
@@ -156,15 +156,16 @@ class Plant:
 
     def command(self, torque, brake_pressure, steer) -> None:
         """Set actuator targets: wheel torques [N m] (4,), pressures [bar] (4,), steer [rad] (4,)."""
-        self.act[A_TORQUE_CMD] = torque
-        np.clip(brake_pressure, 0.0, self.actuators.max_pressure, out=self.act[A_PRESSURE_CMD])
-        self.act[A_STEER_CMD] = steer
+        s = np.asarray(steer, float)
+        set_command(self.act, np.asarray(torque, float), np.asarray(brake_pressure, float),
+                    s[0], s[1], s[2], s[3], self.actuators.max_pressure)
 
     def command_axles(self, torque: np.ndarray, brake_pressure: np.ndarray, steer_front: float,
                       steer_rear: float) -> None:
         """:meth:`command` with one steer angle per axle [rad] (an ActuatorCommand's form), in
         one compiled call: the ECU's hot path. ``torque`` and ``brake_pressure``: (4,) float."""
-        set_command(self.act, torque, brake_pressure, steer_front, steer_rear, self.actuators.max_pressure)
+        set_command(self.act, torque, brake_pressure, steer_front, steer_front, steer_rear, steer_rear,
+                    self.actuators.max_pressure)
 
     def advance(self, rec: np.ndarray, steps: int) -> int:
         """Run ``steps`` physics steps (MuJoCo's own loop) and store each step's truth row.
