@@ -57,11 +57,11 @@ def test_iso3888_1_rrd_has_cones_and_reference_path(iso_run):
     data = defaultdict(list)
     for chunk in reader.stream().to_chunks():
         data[chunk.entity_path].append(chunk.to_record_batch())
-    assert "/world/cones" in data and "/world/extra_paths/reference_path" in data
+    assert "/world/course/cones" in data and "/world/extra_paths/reference_path" in data
     n_cones = None
-    for rb in data["/world/cones"]:
-        if "Points3D:positions" in rb.schema.names:
-            n_cones = len(rb.column("Points3D:positions").to_pylist()[0])
+    for rb in data["/world/course/cones"]:
+        if "InstancePoses3D:translations" in rb.schema.names:
+            n_cones = len(rb.column("InstancePoses3D:translations").to_pylist()[0])
     lay = res.scenario.track_layout()
     assert n_cones == len(lay.cones) > 0
     pts = None

@@ -170,16 +170,22 @@ def test_entity_tree(circle_run):
         "/world/road/patch_0",
         "/world/road/patch_1",
         "/world/road/patch_0/outline",
-        "/road/legend",
         "/world/extra_paths/reference_path",
+        "/world/cameras/chase",
+        "/world/cameras/top",
+        "/world/cameras/overview",
+        "/world/car_marker",
+        "/review/metrics",
         "/plots/yaw_rate",
-        "/plots/lateral_acceleration",
-        "/plots/sideslip",
+        "/plots/ay",
+        "/plots/beta",
         "/plots/speed",
-        "/sensor/imu/yaw_rate",
-        "/est/vx",
-        "/cmd/steer",
-        "/driver/throttle",
+        "/plots/wheel_speed",
+        "/plots/slip_ratio",
+        "/plots/tyre_fz",
+        "/plots/steer",
+        "/sensor/no_unit",
+        "/cmd/no_unit",
         "/plots/other/wind_speed",
     ]
     for w in WHEELS:
@@ -189,37 +195,34 @@ def test_entity_tree(circle_run):
             f"/world/car/wheel_{w}/rim/tyre",
             f"/world/car/wheel_{w}/rim/spokes",
             f"/world/car/wheel_{w}/force",
-            f"/plots/wheel_speed/{w}",
-            f"/plots/slip_ratio/{w}",
-            f"/plots/slip_angle/{w}",
-            f"/plots/tyre_fx/{w}",
-            f"/plots/tyre_fy/{w}",
-            f"/plots/tyre_fz/{w}",
-            f"/plots/steer/{w}",
-            f"/plots/torque/{w}/motor",
-            f"/plots/torque/{w}/cmd",
-            f"/plots/torque/{w}/brake",
+            f"/plots/torque/{w}",
         ]
     missing = [e for e in expected if e not in data]
     assert not missing, missing
     # archetypes are where they should be
-    assert "Boxes3D:half_sizes" in data["/world/car/body"][0].schema.names
+    assert any("Mesh3D:triangle_indices" in rb.schema.names for rb in data["/world/car/body"])
     assert any("Cylinders3D:radii" in rb.schema.names for rb in data["/world/car/wheel_fl/rim/tyre"])
     assert any("Mesh3D:triangle_indices" in rb.schema.names for rb in data["/world/road/patch_1"])
-    assert static_value(data["/world/road/patch_0/outline"], "LineStrips3D:labels") == ["mu=0.20"]
+    assert any("Pinhole:image_from_camera" in rb.schema.names for rb in data["/world/cameras/chase"])
+    assert static_value(data["/world/road/patch_0/outline"], "LineStrips3D:labels") == ["mu = 0.20"]
 
 
 def test_scalar_rows_and_values(circle_run):
+    """Plots hold the channels in engineering units: deg/s, kN; one entity per plot, one
+    column per series (wheels in order fl, fr, rl, rr)."""
     ch, _, (_, data, _) = circle_run
     n = ch["t"].shape[0]
     t, v = column(data["/plots/yaw_rate"], "Scalars:scalars")
     assert v.shape == (n, 1)
     np.testing.assert_allclose(t, ch["t"], atol=1e-9)
     for k in (0, 1234, n - 1):
-        assert v[k, 0] == ch["yaw_rate"][k]  # float64 round trip is exact
-    _, fz = column(data["/plots/tyre_fz/rl"], "Scalars:scalars")
-    assert fz.shape == (n, 1) and np.all(fz == 4000.0)
-    _, s = column(data["/sensor/imu/yaw_rate"], "Scalars:scalars")
+        assert v[k, 0] == pytest.approx(np.degrees(ch["yaw_rate"][k]), rel=1e-12)
+    _, fz = column(data["/plots/tyre_fz"], "Scalars:scalars", 4)
+    assert fz.shape == (n, 4) and np.all(fz == 4.0)                       # 4000 N -> 4 kN
+    _, kappa = column(data["/plots/slip_ratio"], "Scalars:scalars", 4)
+    np.testing.assert_allclose(kappa[:, 2], 100.0 * ch["kappa_rl"], rtol=1e-12)   # -> %
+    assert static_value(data["/plots/slip_ratio"], "SeriesLines:names") == list(WHEELS)
+    _, s = column(data["/sensor/no_unit"], "Scalars:scalars")
     np.testing.assert_array_equal(s[:, 0], ch["sensor.imu.yaw_rate"])
 
 
@@ -251,19 +254,13 @@ def test_blueprint_in_file(circle_run):
     _, _, (reader, _, bp) = circle_run
     assert len(reader.blueprints()) == 1
     assert reader.blueprints()[0].application_id == reader.recordings()[0].application_id == "vehsim"
-    views = {name: (v["class"], v["origin"]) for name, v in blueprint_views(bp).items()}
-    assert views["Car (follow)"] == ("3D", "/world")
-    assert views["Overview"][0] == "3D"
-    for name, origin in [
-        ("Yaw rate", "/plots/yaw_rate"),
-        ("Wheel speed", "/plots/wheel_speed"),
-        ("Fy", "/plots/tyre_fy"),
-        ("Torque fl", "/plots/torque/fl"),
-        ("sensor", "/sensor"),
-        ("driver", "/driver"),
-    ]:
-        assert views[name] == ("TimeSeries", origin), name
-    assert views["Road mu legend"][0] == "TextDocument"
+    views = {name: v["class"] for name, v in blueprint_views(bp).items()}
+    for name in ("Chase camera", "Top-down camera", "Course overview"):
+        assert views[name] == "3D", name
+    for name in ("Yaw rate [deg/s]", "Wheel spin rate [rpm]", "Tyre Fy [kN]", "Torques fl [N m]", "sensor",
+                 "Roll and pitch angle [deg]"):
+        assert views[name] == "TimeSeries", name
+    assert views["Result"] == "TextDocument"
     tabs = blueprint_tabs(bp)
     assert {"Handling", "Vehicle motion", "Wheels", "Tyre forces", "Torques", "ECU channels"} <= tabs
     assert static_value(bp["/time_panel"], "TimePanelBlueprint:timeline") == ["time"]
@@ -278,12 +275,14 @@ def test_missing_optional_channels(tmp_path):
     assert "/world/car" in data and "/world/car/wheel_rr" in data and "/world/trajectory" in data
     assert "/world/car/wheel_fl/rim" in data and "/world/car/wheel_fr/rim" not in data  # no omega_fr -> no spin
     assert "/world/car/wheel_fl/force" not in data
-    assert "/plots/wheel_speed/fl" in data and "/plots/wheel_speed/fr" not in data
+    _, spin = column(data["/plots/wheel_speed"], "Scalars:scalars")
+    assert spin.shape == (n, 1)                                   # only the wheel that has a channel
+    assert static_value(data["/plots/wheel_speed"], "SeriesLines:names") == ["fl"]
     assert not any(e.startswith("/world/road") for e in data)
-    _, v = column(data["/cmd/torque"], "Scalars:scalars")
+    _, v = column(data["/cmd/no_unit"], "Scalars:scalars")
     np.testing.assert_array_equal(v[:, 0], t)
     names = {static_value(b, "ViewBlueprint:display_name")[0] for e, b in bp.items() if e.count("/") == 2 and e.startswith("/view/")}
-    assert "Yaw rate" in names and "cmd" in names and "Fx" not in names and "Road mu legend" not in names
+    assert "Yaw rate [deg/s]" in names and "cmd" in names and "Tyre Fx [kN]" not in names
 
     # time only: still a valid file with the car at the origin
     out2 = write_rrd(tmp_path / "t_only.rrd", {"t": t}, CAR)
@@ -313,8 +312,8 @@ def test_two_runs_in_one_process_do_not_interfere(tmp_path):
     assert ra.recordings()[0].recording_id != rb.recordings()[0].recording_id
     _, ya = column(da["/plots/yaw_rate"], "Scalars:scalars")
     _, yb = column(db["/plots/yaw_rate"], "Scalars:scalars")
-    np.testing.assert_array_equal(ya[:, 0], a["yaw_rate"])
-    np.testing.assert_array_equal(yb[:, 0], b["yaw_rate"])
+    np.testing.assert_allclose(ya[:, 0], np.degrees(a["yaw_rate"]), rtol=1e-12)
+    np.testing.assert_allclose(yb[:, 0], np.degrees(b["yaw_rate"]), rtol=1e-12)
     assert static_value(da["/__properties"], "RecordingInfo:name") == ["a"]
     assert static_value(db["/__properties"], "RecordingInfo:name") == ["b"]
 
@@ -363,3 +362,24 @@ def test_helpers():
     # colour map: low mu light, high mu dark
     assert sum(mu_colour(0.1)) > sum(mu_colour(0.5)) > sum(mu_colour(1.2))
     assert mu_colour(-1.0) == mu_colour(0.1) and mu_colour(5.0) == mu_colour(1.2)
+
+
+def test_y_ranges_get_two_labelled_grid_lines():
+    """The viewer labels a power-of-ten y step only when at most ~6 of its lines fit: every
+    range is widened (never narrowed) to hold two lines of such a step."""
+    import math
+
+    from vehsim.rerun_log.series import axis_and_legend, two_labelled_ticks
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        lo = rng.normal() * 10.0 ** rng.integers(-3, 4)
+        hi = lo + abs(rng.normal()) * 10.0 ** rng.integers(-3, 4) + 1e-6
+        a, b = two_labelled_ticks(lo, hi)
+        assert a <= lo and b >= hi
+        assert (b - a) <= 2.0 * (hi - lo) * 10 + 1e-9          # widened by at most one grid step
+        steps = [10.0 ** k for k in range(-12, 12) if (b - a) / 10.0 ** k <= 6 + 1e-9]
+        step = steps[0]
+        lines = math.floor(b / step + 1e-9) - math.ceil(a / step - 1e-9) + 1
+        assert lines >= 2, (lo, hi, a, b, step)
+    (y0, y1), corner = axis_and_legend(np.column_stack((np.linspace(0.0, 0.7, 50), np.linspace(0.0, 0.5, 50))))
+    assert y0 < 0.0 and y1 > 0.7 * 1.2          # head room above the data for a two-row legend

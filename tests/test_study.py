@@ -12,7 +12,8 @@ import pytest
 from conftest import SCENARIOS
 from test_rerun_log import blueprint_views, column, read_rrd, static_value
 from vehsim.cli import main
-from vehsim.study import COMPARE_CHANNELS, STUDY_RRD, write_study_rrd
+from vehsim.channels import display_unit
+from vehsim.study import STUDY_OVERLAY, STUDY_RRD, write_study_rrd
 
 
 def test_sweep_grid_in_parallel_with_a_failed_point(tmp_path, capsys):
@@ -59,7 +60,7 @@ def test_compare_two_runs(tmp_path, capsys):
         assert (tmp_path / "cmp" / png).stat().st_size > 10_000
     _, data, bp = read_rrd(tmp_path / "cmp" / STUDY_RRD)
     assert "/runs/slow/plots/yaw_rate" in data and "/runs/fast/world/trajectory" in data
-    assert blueprint_views(bp)["Trajectories"]["class"] == "3D"
+    assert blueprint_views(bp)["Course overview"]["class"] == "3D"
 
 
 def test_study_rrd_side_by_side(tmp_path):
@@ -79,25 +80,46 @@ def test_study_rrd_side_by_side(tmp_path):
     assert len(reader.blueprints()) == 1
     for label in ("slow", "fast"):
         table = pq.read_table(tmp_path / label / "timeseries.parquet")
-        for channel, _ in COMPARE_CHANNELS:
-            _, v = column(data[f"/runs/{label}/plots/{channel}"], "Scalars:scalars")
-            np.testing.assert_array_equal(v[:, 0], table.column(channel).to_numpy()[::5])
-        assert static_value(data[f"/runs/{label}/plots/yaw_rate"], "SeriesLines:names") == [label]
+        for channel, _ in STUDY_OVERLAY:
+            _, v = column(data[f"/runs/{label}/plots/{channel}"], "Scalars:scalars",
+                          2 if channel == "yaw_rate" else 1)
+            factor = display_unit(channel, "rad" if channel.startswith("driver.") else None)[1]
+            np.testing.assert_allclose(v[:, 0], factor * table.column(channel).to_numpy()[::5], rtol=1e-12)
+        # the reference rides with the yaw rate, in the same units
+        _, yr = column(data[f"/runs/{label}/plots/yaw_rate"], "Scalars:scalars", 2)
+        np.testing.assert_allclose(yr[:, 1], np.degrees(table.column("yaw_rate_ref").to_numpy()[::5]), rtol=1e-12)
+        assert static_value(data[f"/runs/{label}/plots/yaw_rate"], "SeriesLines:names") == [label, f"{label} reference"]
         traj = np.asarray(static_value(data[f"/runs/{label}/world/trajectory"], "LineStrips3D:strips")[0])
         assert traj[-1, 0] == pytest.approx(table.column("x").to_numpy()[::5][-1], rel=1e-6)
-        for e in ("world/car", "world/car/body", "phase_plane/trajectory", "phase_plane/state"):
+        for e in ("world/car", "world/car/body", "world/label", "phase_plane/trajectory", "phase_plane/state"):
             assert f"/runs/{label}/{e}" in data, e
+    assert any(e.startswith("/world/road/patch_") for e in data)          # the runs' road is drawn
     # the faster run yaws faster: the two overlaid series really differ
-    _, slow = column(data["/runs/slow/plots/yaw_rate"], "Scalars:scalars")
-    _, fast = column(data["/runs/fast/plots/yaw_rate"], "Scalars:scalars")
+    _, slow = column(data["/runs/slow/plots/yaw_rate"], "Scalars:scalars", 2)
+    _, fast = column(data["/runs/fast/plots/yaw_rate"], "Scalars:scalars", 2)
     assert fast[-1, 0] > 1.2 * slow[-1, 0] > 0
     views = blueprint_views(bp)
-    for channel, title in COMPARE_CHANNELS:
-        assert views[title]["class"] == "TimeSeries"
-        assert views[title]["contents"] == [f"+ /runs/{label}/plots/{channel}" for label in ("slow", "fast")]
-    assert views["Trajectories"]["contents"] == ["+ /runs/slow/world/**", "+ /runs/fast/world/**"]
-    phase = views["Phase plane beta / beta_rate"]
+    for channel, title in STUDY_OVERLAY:
+        unit = display_unit(channel, "rad" if channel.startswith("driver.") else None)[0]
+        v = views[f"{title} [{unit}]"]
+        assert v["class"] == "TimeSeries"
+        assert v["contents"] == [f"+ /runs/{label}/plots/{channel}" for label in ("slow", "fast")]
+    overview = views["Course overview"]
+    assert overview["class"] == "3D" and "+ /runs/fast/world/**" in overview["contents"]
+    phase = views["Phase plane beta / beta_rate [deg, deg/s]"]
     assert phase["class"] == "2D" and "+ /runs/fast/phase_plane/**" in phase["contents"]
+
+
+def test_study_labels_do_not_overlap():
+    from vehsim.rerun_log.study import spread_labels
+
+    ends = np.array([[100.0, 0.0], [100.5, 0.2], [99.0, 0.1], [40.0, 0.0]])
+    pos = spread_labels(ends, 2.0)
+    near = pos[:3]                                             # the three ends close together
+    gaps = np.diff(np.sort(near[:, 1]))
+    assert np.all(gaps >= 2.0 - 1e-12)
+    np.testing.assert_array_equal(pos[:, 0], ends[:, 0])       # moved across only
+    assert pos[3, 1] == 0.0                                    # a label far away stays put
 
 
 def test_study_labels_are_unique(tmp_path):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -132,11 +133,36 @@ def _car(geo, vehicle):
     return car_geometry(geo, vehicle)
 
 
+def _course(scenario: Scenario, track, metrics: dict):
+    """The cone course drawn in run.rrd: the cones, each gate's lane lines and the hits."""
+    from vehsim.rerun_log.scene import Course
+    if track.cones is None or not len(track.cones):
+        return None
+    lay = scenario.track_layout()
+    lanes = () if lay is None else tuple(np.array([[g.x_start, y], [g.x_end, y]])
+                                         for g in lay.gates for y in (g.y_left, g.y_right))
+    hits = tuple((h["cone"], h["t"]) for h in (metrics.get("track") or {}).get("cone_hits", []))
+    return Course(np.asarray(track.cones, dtype=float), 0.1 if lay is None else lay.cone_radius, lanes, hits)
+
+
+def _write_run_rrd(result: RunResult, path: Path, band) -> None:
+    """run.rrd of ``result``: the car, road, course, every channel, the result panel and events."""
+    scenario = result.scenario
+    f = scenario.file
+    geo = corner_geometry(scenario.vehicle, scenario.tyre)
+    track = scenario.track()
+    write_recording(
+        path, result.channels, _car(geo, scenario.vehicle), scenario.road, f.output.rrd_rate_hz, scenario.name,
+        extra_paths={} if track.path is None else {"reference_path": track.path},
+        course=_course(scenario, track, result.metrics), phase_band=band, units=result.units,
+        metrics=result.metrics, page=f.output.review, faults=[(x.time, x.wheel, x.eta) for x in scenario.faults])
+
+
 def write_outputs(result: RunResult, out: Path | RunDir, band=None, hit_cones=()) -> None:
     """Write ``result`` into the run directory ``out`` (as the scenario's ``[output]`` says):
     timeseries.parquet, ecu_timing.parquet, run.rrd (``band``: the phase-plane band per
-    sample, ``hit_cones``: indices of the cones hit, drawn red), metrics.json; their paths go
-    to ``result.paths``. All under temporary names first, then renamed together
+    sample; the cones hit are read from the metrics, ``hit_cones`` is kept for callers),
+    metrics.json; their paths go to ``result.paths``. All under temporary names first, then renamed together
     (:mod:`vehsim.run_dir`); metrics.json lists them."""
     if not isinstance(out, RunDir):
         with open_run_dir(out) as run_dir:
@@ -144,30 +170,28 @@ def write_outputs(result: RunResult, out: Path | RunDir, band=None, hit_cones=()
     scenario = result.scenario
     f = scenario.file
     keys = {}
-    if f.output.parquet:
-        # Wall-clock compute times go to a file of their own: timeseries.parquet stays
-        # identical between runs of the same scenario and seed.
-        timing = [k for k in result.channels if k.startswith("ecu.")]
-        series = [k for k in result.channels if not k.startswith("ecu.")]
-        meta = {"scenario": scenario.name, "status": result.status}
-        write_parquet(out.staging("timeseries.parquet"), result.channels, meta, series)
-        keys["timeseries.parquet"] = "parquet"
-        if timing:
-            write_parquet(out.staging("ecu_timing.parquet"), result.channels, meta, ["t", *timing])
-            keys["ecu_timing.parquet"] = "timing"
-    if f.output.rrd and result.channels["t"].size:    # a run that never started has nothing to show
-        geo = corner_geometry(scenario.vehicle, scenario.tyre)
-        track = scenario.track()
-        lay = scenario.track_layout()
-        write_recording(
-            out.staging("run.rrd"), result.channels, _car(geo, scenario.vehicle), scenario.road,
-            f.output.rrd_rate_hz, scenario.name,
-            extra_paths={} if track.path is None else {"reference_path": track.path},
-            cones=track.cones, cone_radius=0.1 if lay is None else lay.cone_radius,
-            cones_hit=hit_cones, phase_band=band, units=result.units)
-        keys["run.rrd"] = "rrd"
-        result.metrics["rrd_rate_hz"] = {"value": recording_rate(result.channels["t"], f.output.rrd_rate_hz),
-                                         "unit": "Hz"}
+    # run.rrd is written on a thread of its own while the Parquet files are written: pyarrow
+    # writes without the GIL, so the recording costs the run only what it does not overlap.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="run.rrd") as pool:
+        rrd = None
+        if f.output.rrd and result.channels["t"].size:    # a run that never started has nothing to show
+            rrd = pool.submit(_write_run_rrd, result, out.staging("run.rrd"), band)
+        if f.output.parquet:
+            # Wall-clock compute times go to a file of their own: timeseries.parquet stays
+            # identical between runs of the same scenario and seed.
+            timing = [k for k in result.channels if k.startswith("ecu.")]
+            series = [k for k in result.channels if not k.startswith("ecu.")]
+            meta = {"scenario": scenario.name, "status": result.status}
+            write_parquet(out.staging("timeseries.parquet"), result.channels, meta, series)
+            keys["timeseries.parquet"] = "parquet"
+            if timing:
+                write_parquet(out.staging("ecu_timing.parquet"), result.channels, meta, ["t", *timing])
+                keys["ecu_timing.parquet"] = "timing"
+        if rrd is not None:
+            rrd.result()                                  # re-raises the writer's error here
+            keys["run.rrd"] = "rrd"
+            result.metrics["rrd_rate_hz"] = {"value": recording_rate(result.channels["t"], f.output.rrd_rate_hz),
+                                             "unit": "Hz"}
     result.metrics["outputs"] = sorted(keys) + ["metrics.json"]
     write_metrics(out.staging("metrics.json"), result.metrics)
     keys["metrics.json"] = "metrics"

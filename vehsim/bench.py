@@ -190,6 +190,52 @@ def harness_bench(scenario_path: Path | None = None, duration: float = 10.0, rou
             "ecu_tick_plugins_us": round(statistics.median(own), 2)}
 
 
+def recording_bench(scenario_path: Path | None = None, duration: float = 20.0, rounds: int = 5) -> dict:
+    """What run.rrd costs a whole run (``vehsim.run`` with its outputs): the scenario (default
+    step_steer, its driver and pass-through at 1 kHz) for ``duration`` s, with and without
+    run.rrd in alternating rounds. The recording is written on a thread beside the Parquet
+    files, so its cost is what it adds to the run's wall time beyond the simulation (each
+    run's own simulation time taken out, so the machine's drift between runs cancels); its
+    writer's own time (on that thread) is timed too. Medians over the rounds."""
+    import vehsim.api as api
+    from vehsim.paths import SCENARIOS_DIR
+
+    path = scenario_path or SCENARIOS_DIR / "step_steer.toml"
+    variants = [load_scenario(path, **{"duration": duration, "output.rrd": rrd}) for rrd in (True, False)]
+    inner = api.write_recording
+    spent: list[float] = []
+
+    def timed(*a, **kw):
+        t0 = time.perf_counter()
+        try:
+            return inner(*a, **kw)
+        finally:
+            spent.append(time.perf_counter() - t0)
+
+    api.write_recording = timed
+    added, walls = [], []
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for sc in variants:
+                run(sc, Path(tmp) / "warm")
+            spent.clear()
+            for k in range(rounds):
+                outputs = []
+                for i, sc in enumerate(variants):
+                    t0 = time.perf_counter()
+                    res = run(sc, Path(tmp) / f"r{k}_{i}")
+                    wall = time.perf_counter() - t0
+                    outputs.append(wall - res.wall_time)
+                    if i == 0:
+                        walls.append(wall)
+                added.append(outputs[0] - outputs[1])
+    finally:
+        api.write_recording = inner
+    cost, wall = statistics.median(added), statistics.median(walls)
+    return {"rrd_scenario": f"{variants[0].name} {duration:g} s", "rrd_write_s": round(statistics.median(spent), 4),
+            "rrd_added_s": round(cost, 4), "rrd_run_wall_s": round(wall, 3), "rrd_share_of_run": round(cost / wall, 4)}
+
+
 def ecu_bench(scenario_path: Path, duration: float | None = None, calls: int = 300) -> dict:
     """Per-update compute time of each ECU plug-in in a run of ``scenario_path`` [us], the
     run's real-time factor, and the fuzzy inference cost per call, live against tabulated."""

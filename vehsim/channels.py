@@ -2,6 +2,8 @@
 
 Parquet columns, Rerun entities, metrics and the README table all come from these lists.
 SI units; angles in rad. Frames: world x, y, z (z up); chassis frame x forward, y left, z up.
+The review plots show them in engineering units (:func:`display_unit`: deg, deg/s, g, km/h,
+kN, bar, %, mm, rpm; the README table's "plotted in" column); the files stay SI.
 
 Truth channels are written by the plant kernels at every physics step. ECU-side channels are
 prefixed: ``sensor.<name>`` (what the sensors delivered), ``driver.<name>`` (driver demand),
@@ -14,6 +16,8 @@ from the recorded ones and the scenario (``vehsim.derived``), at the physics rat
 """
 
 from __future__ import annotations
+
+import math
 
 WHEEL_SUFFIXES = ("fl", "fr", "rl", "rr")
 
@@ -95,6 +99,41 @@ UNITS: dict[str, str] = {n: u for n, u, _ in BODY_CHANNELS + DERIVED_CHANNELS} |
     wheel_channel(q, i): u for q, u, _ in WHEEL_CHANNELS for i in range(4)}
 
 
+# What the review plots show (run.rrd, study.rrd): engineering units. The Parquet, metrics.json
+# and every plug-in stay in the contract's SI units; only the plotted values are scaled.
+GRAVITY = 9.80665  # m/s^2, standard gravity: 1 g on the plots
+_DISPLAY_BY_UNIT: dict[str, tuple[str, float]] = {
+    "rad": ("deg", 180.0 / math.pi),
+    "rad/s": ("deg/s", 180.0 / math.pi),
+    "rad/s^2": ("deg/s^2", 180.0 / math.pi),
+    "m/s": ("km/h", 3.6),
+    "m/s^2": ("g", 1.0 / GRAVITY),
+    "N": ("kN", 1e-3),
+    "Pa": ("bar", 1e-5),
+}
+# quantities read in their own units, whatever the SI unit says (base name, wheel suffix off)
+_DISPLAY_BY_QUANTITY: dict[str, tuple[str, float]] = {
+    "omega": ("rpm", 30.0 / math.pi),
+    "wheel_speed": ("rpm", 30.0 / math.pi),
+    "kappa": ("%", 100.0),
+    "slip": ("%", 100.0),
+    "susp_travel": ("mm", 1000.0),
+    "re": ("mm", 1000.0),
+}
+
+
+def display_unit(channel: str, unit: str | None = None) -> tuple[str, float]:
+    """(unit, factor) a channel is plotted in: plotted value = factor x recorded (SI) value.
+    ``unit``: the recorded unit (default the contract's; ECU-side channels give theirs)."""
+    unit = UNITS.get(channel, "") if unit is None else unit
+    base = channel.rsplit(".", 1)[-1]
+    for w in WHEEL_SUFFIXES:
+        base = base.removesuffix(f"_{w}")
+    if base in _DISPLAY_BY_QUANTITY and unit in ("rad/s", "-", "m", ""):
+        return _DISPLAY_BY_QUANTITY[base]
+    return _DISPLAY_BY_UNIT.get(unit, (unit, 1.0))
+
+
 def estimate_truth_pairs(names) -> list[tuple[str, str]]:
     """(estimate, truth) channel pairs among ``names``: ``est.<id>.mu_<w>`` with the road's
     ``mu_road_<w>``, any other ``est.<id>.<name>`` with the truth channel ``<name>`` if recorded."""
@@ -112,8 +151,8 @@ def estimate_truth_pairs(names) -> list[tuple[str, str]]:
 
 def markdown_table() -> str:
     """The README's channel table."""
-    rows = ["| channel | unit | meaning |", "|---|---|---|"]
-    rows += [f"| `{n}` | {u} | {d} |" for n, u, d in BODY_CHANNELS]
-    rows += [f"| `{q}_fl fr rl rr` | {u} | {d} |" for q, u, d in WHEEL_CHANNELS]
-    rows += [f"| `{n}` | {u} | derived: {d} |" for n, u, d in DERIVED_CHANNELS]
+    rows = ["| channel | unit | plotted in | meaning |", "|---|---|---|---|"]
+    rows += [f"| `{n}` | {u} | {display_unit(n)[0]} | {d} |" for n, u, d in BODY_CHANNELS]
+    rows += [f"| `{q}_fl fr rl rr` | {u} | {display_unit(q + '_fl')[0]} | {d} |" for q, u, d in WHEEL_CHANNELS]
+    rows += [f"| `{n}` | {u} | {display_unit(n)[0]} | derived: {d} |" for n, u, d in DERIVED_CHANNELS]
     return "\n".join(rows)

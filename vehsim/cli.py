@@ -258,11 +258,12 @@ def _tyre_fit(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from vehsim.bench import bench, ecu_bench
+    from vehsim.bench import bench, ecu_bench, recording_bench
 
     result = bench(resolve_scenario(args.scenario), duration=args.duration, steps=args.steps)
     if not args.no_ecu:
         result |= ecu_bench(resolve_scenario(args.ecu_scenario), duration=args.ecu_duration)
+    result |= recording_bench()
     _print_mapping(result, args.json)
     return 0
 

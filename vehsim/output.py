@@ -120,10 +120,11 @@ def recording_rate(t: np.ndarray, rate_hz: float) -> float:
 
 def write_recording(path: Path, channels: dict[str, np.ndarray], car: CarGeometry, road,
                     rate_hz: float, name: str, *, extra_paths: dict | None = None,
-                    cones: np.ndarray | None = None, cone_radius: float = 0.1,
-                    cones_hit=(), phase_band=None, units: dict | None = None) -> Path:
-    """run.rrd, decimated to ``rate_hz``; optional reference paths (name -> (N, 2)), cones
-    ((M, 2) centres, the touched ones in red) and the phase-plane band (A, B1, B2) per sample."""
+                    course=None, phase_band=None, units: dict | None = None, metrics: dict | None = None,
+                    page: str = "auto", faults=()) -> Path:
+    """run.rrd, decimated to ``rate_hz``: optional reference paths (name -> (N, 2)), the cone
+    course (:class:`vehsim.rerun_log.scene.Course`), the phase-plane band (A, B1, B2) per
+    sample, the metrics (result panel, events), the page it opens on and the motor faults."""
     from vehsim.rerun_log import write_rrd     # Rerun: imported when a recording is written
 
     t = channels["t"]
@@ -137,5 +138,5 @@ def write_recording(path: Path, channels: dict[str, np.ndarray], car: CarGeometr
     extent = (float(x.min()) - margin, float(x.max()) + margin, float(y.min()) - margin, float(y.max()) + margin) \
         if t.size else (-50.0, 50.0, -50.0, 50.0)
     return write_rrd(path, sub, car, road.display_patches(extent), recording_name=name,
-                     extra_paths=extra_paths or {}, cones=cones, cone_radius=cone_radius,
-                     cones_hit=cones_hit, phase_band=phase_band, units=units)
+                     extra_paths=extra_paths or {}, course=course, phase_band=phase_band, units=units,
+                     metrics=metrics, page=page, faults=faults)

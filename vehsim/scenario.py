@@ -98,6 +98,8 @@ class OutputSpec:
     parquet: bool = param(True)
     rrd: bool = param(True)
     rrd_rate_hz: float = param(200.0, unit="Hz", lo=1.0, hi=10000.0, doc="sample rate of run.rrd")
+    review: str = param("auto", choices=("auto", "handling", "braking", "traction", "estimation", "controllers"),
+                        doc="the page run.rrd opens on (auto: from the manoeuvre, the course and the ECU stack)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -24,23 +24,26 @@ import numpy as np
 from vehsim.backends import BackendOptions, Task, overrides, run_tasks
 from vehsim.derived import beta_rate
 from vehsim.errors import ConfigError
-from vehsim.model import body_box
 from vehsim.output import decimate, markdown_cell, markdown_table
 from vehsim.rerun_log import write_study_recording
 from vehsim.scenario import load_scenario
-from vehsim.vehicle import load_vehicle
 
 # Channels overlaid by `compare` (one panel each) and the x-y trajectory panel.
 COMPARE_CHANNELS = (("yaw_rate", "yaw rate [rad/s]"), ("ay", "lateral acceleration [m/s^2]"),
                     ("beta", "sideslip [rad]"), ("speed", "speed [m/s]"),
                     ("steer_fl", "front-left road-wheel steer [rad]"), ("ax", "longitudinal acceleration [m/s^2]"))
+# study.rrd's overlays: the key channels with the input (plotted in engineering units)
+STUDY_OVERLAY = (("yaw_rate", "Yaw rate, and its reference dimmed"), ("ay", "Lateral acceleration"), ("beta", "Sideslip angle"),
+                 ("driver.steering_wheel_angle", "Steering-wheel angle (driver)"), ("speed", "Speed"),
+                 ("ax", "Longitudinal acceleration"))
 STUDY_RRD = "study.rrd"
 MAX_POINTS = 10000  # grid points of one sweep
 STUDY_RATE_HZ = 200.0  # Hz, samples per second kept in study.rrd (as a run's rrd_rate_hz)
 MAX_STUDY_RUNS = 50    # runs of a sweep in its study.rrd (the first ones; summary.csv has all)
 # all that study.rrd shows of a run (write_study_recording): a sweep reads only these columns
 STUDY_COLUMNS = tuple(dict.fromkeys(
-    ["t", *(c for c, _ in COMPARE_CHANNELS), "x", "y", "z", "roll", "pitch", "yaw", "beta", "beta_rate"]))
+    ["t", *(c for c, _ in COMPARE_CHANNELS + STUDY_OVERLAY), "yaw_rate_ref", "x", "y", "z", "roll", "pitch", "yaw",
+     "beta", "beta_rate"]))
 MAX_DISTRIBUTION_PLOTS = 12  # histograms in a Monte Carlo sweep's distributions.png
 
 
@@ -344,21 +347,34 @@ def _unique_labels(run_dirs: list[Path]) -> list[str]:
     return [f"{n}_{i}" if out.count(n) > 1 else n for i, n in enumerate(out)]
 
 
-def _body_half_size(vehicle_name: str) -> tuple[float, float, float]:
-    """The drawn body box of the runs' vehicle [m]; a mid-size car's when it cannot be loaded."""
+def _scene(metrics: dict):
+    """The drawn car, road patches and cone course of a study, from its first run's scenario
+    file (a sweep's points share them); the default car and no road when it cannot be loaded."""
+    from vehsim.api import _car, _course
+    from vehsim.model import corner_geometry
+    from vehsim.rerun_log.study import DEFAULT_CAR
     try:
-        return body_box(load_vehicle(vehicle_name))[0]
-    except (ConfigError, OSError):  # a vehicle file that moved or was renamed: the box is only a marker
-        return (2.2, 0.9, 0.5)
+        sc = load_scenario(metrics["scenario_file"])
+        geo = corner_geometry(sc.vehicle, sc.tyre)
+        track = sc.track()
+        pts = track.cones if track.cones is not None and len(track.cones) else (
+            track.path if track.path is not None else np.zeros((1, 2)))
+        pts = np.asarray(pts)[:, :2]
+        extent = (float(pts[:, 0].min()) - 60, float(pts[:, 0].max()) + 200, float(pts[:, 1].min()) - 40,
+                  float(pts[:, 1].max()) + 40)
+        return _car(geo, sc.vehicle), sc.road.display_patches(extent), _course(sc, track, {})
+    except (ConfigError, OSError, KeyError, TypeError, ValueError):   # moved or renamed: draw the runs alone
+        return DEFAULT_CAR, [], None
 
 
 def write_study_rrd(run_dirs: list[Path], path: Path, *, rate_hz: float = STUDY_RATE_HZ,
                     loaded: list[tuple[dict, dict[str, np.ndarray]]] | None = None,
                     columns=None) -> Path:
     """One Rerun recording with every run of a study side by side (``runs/<label>/...``, label =
-    run directory name): their key channels (``COMPARE_CHANNELS``) overlaid, one view each,
-    every trajectory and car in one 3D view and every beta-beta_rate trajectory in one phase
-    plane. ``loaded``: the runs' (metrics, channels) when already read; else ``columns``:
+    run directory name): their key channels and the steering input (``STUDY_OVERLAY``, the yaw
+    rate with each run's reference) overlaid, one view each, every car on the first run's road
+    and course (an overview and a camera following the first run), and every beta-beta_rate
+    trajectory in one phase plane. ``loaded``: the runs' (metrics, channels) when already read; else ``columns``:
     the channels to read (:data:`STUDY_COLUMNS`: all it shows; default every one). Runs
     without samples are left out. Open with ``rerun study.rrd``."""
     run_dirs = [Path(d) for d in run_dirs]
@@ -370,6 +386,6 @@ def write_study_rrd(run_dirs: list[Path], path: Path, *, rate_hz: float = STUDY_
         if "beta_rate" not in ch:  # a run recorded before beta_rate was a channel
             ch = ch | {"beta_rate": beta_rate(ch["t"], ch["beta"])}
         runs.append((label, decimate(ch, rate_hz)))
-    vehicle = loaded[0][0].get("vehicle", "") if loaded else ""
-    return write_study_recording(path, runs, COMPARE_CHANNELS, body_half_size=_body_half_size(vehicle),
-                 recording_name=f"vehsim study: {', '.join(label for label, _ in runs)}"[:200])
+    car, patches, course = _scene(loaded[0][0]) if loaded else _scene({})
+    return write_study_recording(path, runs, STUDY_OVERLAY, car=car, road_patches=patches, course=course,
+                                 recording_name=f"vehsim study: {', '.join(label for label, _ in runs)}"[:200])

@@ -24,11 +24,12 @@ WHEEL_COLOURS = {
     "rr": (255, 127, 0),
 }
 
-# mu colour map: linear from MU_LOW (light ice blue) to MU_HIGH (dark asphalt grey),
-# clipped outside [MU_LOW, MU_HIGH].
+# mu colour map: linear from MU_LOW (steel blue, ice) to MU_HIGH (asphalt grey), clipped outside
+# [MU_LOW, MU_HIGH]. Both ends are dark, so the white lane lines, the yellow trajectory and the
+# orange cones read on every mu.
 MU_LOW, MU_HIGH = 0.1, 1.2
-_MU_LOW_RGB = np.array([200.0, 228.0, 255.0])
-_MU_HIGH_RGB = np.array([55.0, 55.0, 60.0])
+_MU_LOW_RGB = np.array([80.0, 118.0, 165.0])
+_MU_HIGH_RGB = np.array([58.0, 58.0, 64.0])
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,7 @@ def car_geometry(plant_geometry, vehicle) -> CarGeometry:
 
 
 def mu_colour(mu: float) -> tuple[int, int, int]:
-    """RGB of a road patch: light blue (mu <= MU_LOW) -> dark grey (mu >= MU_HIGH), linear."""
+    """RGB of a road patch: steel blue (mu <= MU_LOW) -> asphalt grey (mu >= MU_HIGH), linear."""
     s = float(np.clip((mu - MU_LOW) / (MU_HIGH - MU_LOW), 0.0, 1.0))
     rgb = (1.0 - s) * _MU_LOW_RGB + s * _MU_HIGH_RGB
     return tuple(int(round(c)) for c in rgb)  # type: ignore[return-value]

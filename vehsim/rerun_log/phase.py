@@ -18,7 +18,7 @@ import rerun.blueprint as rrb
 from vehsim.rerun_log.stream import TIMELINE
 
 PHASE_ENTITY = "phase_plane"
-PHASE_VIEW_NAME = "Phase plane beta / beta_rate"
+PHASE_VIEW_NAME = "Phase plane beta / beta_rate [deg, deg/s]"
 _AXES_COLOUR = (110, 110, 110)
 _BAND_COLOUR = (214, 39, 40)
 
@@ -66,8 +66,9 @@ def _ticks(half: float) -> np.ndarray:
     return np.concatenate((-k[::-1], k)) * step
 
 
-def log_phase_axes(rec: rr.RecordingStream, entity: str, frame: PhaseFrame) -> None:
-    """Axes through the origin with ticks; labels give beta [rad] and beta_rate [rad/s] values."""
+def log_phase_axes(rec: rr.RecordingStream, entity: str, frame: PhaseFrame,
+                   units: tuple[str, str] = ("rad", "rad/s")) -> None:
+    """Axes through the origin with ticks; labels give the beta and beta_rate values in ``units``."""
     hx, hy = frame.half_x, frame.half_y
     tick = 0.015 * max(hx, hy)
     xt, rt = _ticks(hx), _ticks(hy / frame.scale)  # tick values in rad and rad/s
@@ -76,9 +77,10 @@ def log_phase_axes(rec: rr.RecordingStream, entity: str, frame: PhaseFrame) -> N
     strips += [np.array([[v, -tick], [v, tick]]) for v in xt] + [np.array([[-tick, v], [tick, v]]) for v in yt]
     rec.log(f"{entity}/axes", rr.LineStrips2D(strips, colors=_AXES_COLOUR, radii=0.002 * max(hx, hy), draw_order=1.0),
             static=True, strict=True)
+    # the axis names inside the frame (at 70 % of each half axis), so a small view does not cut them
     pos = np.vstack([np.column_stack((xt, np.full(xt.size, 3 * tick))), np.column_stack((np.full(yt.size, 3 * tick), yt)),
-                     [[hx, 3 * tick], [3 * tick, -hy]]])
-    labels = [f"{v:g}" for v in xt] + [f"{v:g}" for v in rt] + ["beta [rad]", "beta_rate [rad/s]"]
+                     [[0.7 * hx, -4 * tick], [-0.45 * hx, -0.9 * hy]]])
+    labels = [f"{v:g}" for v in xt] + [f"{v:g}" for v in rt] + [f"beta [{units[0]}]", f"beta_rate [{units[1]}]"]
     rec.log(f"{entity}/axes/ticks", rr.Points2D(pos, radii=1e-6 * max(hx, hy), labels=labels, colors=_AXES_COLOUR,
                                                 show_labels=True), static=True, strict=True)
 
