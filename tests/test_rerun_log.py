@@ -376,7 +376,9 @@ def test_y_ranges_get_two_labelled_grid_lines():
         hi = lo + abs(rng.normal()) * 10.0 ** rng.integers(-3, 4) + 1e-6
         a, b = two_labelled_ticks(lo, hi)
         assert a <= lo and b >= hi
-        assert (b - a) <= 2.0 * (hi - lo) * 10 + 1e-9          # widened by at most one grid step
+        assert (b - a) <= 2.0 * (hi - lo) * 10 + 1e-9          # widened by at most about one grid step
+        if (a, b) != (lo, hi):
+            assert a < lo or b > hi
         steps = [10.0 ** k for k in range(-12, 12) if (b - a) / 10.0 ** k <= 6 + 1e-9]
         step = steps[0]
         lines = math.floor(b / step + 1e-9) - math.ceil(a / step - 1e-9) + 1

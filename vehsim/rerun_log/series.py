@@ -291,10 +291,11 @@ def two_labelled_ticks(lo: float, hi: float, max_lines: int = 6) -> tuple[float,
     first, last = math.ceil(lo / step - 1e-9), math.floor(hi / step + 1e-9)
     if last - first >= 1:
         return lo, hi
+    pad = 0.05 * step            # a line on the very edge gets no label: keep it inside
     if last < first:             # no line inside: one on each side
-        return math.floor(lo / step) * step, math.ceil(hi / step) * step
+        return math.floor(lo / step) * step - pad, math.ceil(hi / step) * step + pad
     down, up = lo - (first - 1) * step, (last + 1) * step - hi     # widening to the next line below / above
-    return ((first - 1) * step, hi) if down <= up else (lo, (last + 1) * step)
+    return ((first - 1) * step - pad, hi) if down <= up else (lo, (last + 1) * step + pad)
 
 
 def log_group(rec: rr.RecordingStream, group: PlotGroup, time_col: rr.TimeColumn,
