@@ -382,6 +382,7 @@ def test_y_ranges_get_two_labelled_grid_lines():
         steps = [10.0 ** k for k in range(-12, 12) if (b - a) / 10.0 ** k <= 6 + 1e-9]
         step = steps[0]
         lines = math.floor(b / step + 1e-9) - math.ceil(a / step - 1e-9) + 1
-        assert lines >= 2, (lo, hi, a, b, step)
+        assert lines >= 2 or (a, b) == (lo, hi), (lo, hi, a, b, step)   # unless the data would shrink below 60 %
+        assert (hi - lo) / (b - a) >= 0.6 - 1e-9
     (y0, y1), corner = axis_and_legend(np.column_stack((np.linspace(0.0, 0.7, 50), np.linspace(0.0, 0.5, 50))))
     assert y0 < 0.0 and y1 > 0.7 * 1.2          # head room above the data for a two-row legend

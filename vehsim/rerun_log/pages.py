@@ -143,7 +143,11 @@ def run_blueprint(pages: Mapping[str, object], page: str, *, has_events: bool) -
     overview = camera_view("Course overview", "overview")
     result = rrb.TextDocumentView(origin=METRICS_ENTITY, name="Result")
     if has_events:
-        result = rrb.Tabs(result, rrb.TextLogView(origin=EVENT_LOG, name="Event log"))
+        kind = rrb.encodings.TextLogColumnKind
+        columns = rrb.TextLogColumns(text_log_columns=[rrb.encodings.TextLogColumn(kind.EntityPath, visible=False),
+                                                       rrb.encodings.TextLogColumn(kind.LogLevel),
+                                                       rrb.encodings.TextLogColumn(kind.Body)])
+        result = rrb.Tabs(result, rrb.TextLogView(origin=EVENT_LOG, name="Event log", columns=columns))
     left = rrb.Vertical(rrb.Tabs(chase, top, name="Car"), overview, result, row_shares=[4.7, 2.5, 2.8])
     right: object = rrb.Tabs(*tabs, name="Plots", active_tab=0) if tabs else None
     if right is not None and has_events:

@@ -261,9 +261,10 @@ def group_values(group: PlotGroup, ch: Mapping[str, np.ndarray]) -> np.ndarray:
     return np.column_stack(cols) * group.factor
 
 
-def axis_and_legend(values: np.ndarray) -> tuple[tuple[float, float], rrb.Corner2D]:
+def axis_and_legend(values: np.ndarray, max_lines: int = 6) -> tuple[tuple[float, float], rrb.Corner2D]:
     """The y range that leaves head room for the legend (one row per series) above the data,
-    and the top corner whose end of the run holds the lower values: the legend sits off the data."""
+    and the top corner whose end of the run holds the lower values: the legend sits off the data.
+    ``max_lines``: labelled y grid lines the plot's height takes (:func:`two_labelled_ticks`)."""
     finite = values[np.isfinite(values)]
     lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
     span = hi - lo if hi > lo else max(abs(hi), 1.0) * 0.1
@@ -276,7 +277,7 @@ def axis_and_legend(values: np.ndarray) -> tuple[tuple[float, float], rrb.Corner
         return float(v.max()) if v.size else lo
 
     corner = rrb.Corner2D.RightTop if top(last) <= top(first) else rrb.Corner2D.LeftTop
-    return two_labelled_ticks(lo - 0.06 * span, hi + head * span / (1.0 - head)), corner
+    return two_labelled_ticks(lo - 0.06 * span, hi + head * span / (1.0 - head), max_lines), corner
 
 
 def two_labelled_ticks(lo: float, hi: float, max_lines: int = 6) -> tuple[float, float]:
@@ -293,9 +294,12 @@ def two_labelled_ticks(lo: float, hi: float, max_lines: int = 6) -> tuple[float,
         return lo, hi
     pad = 0.05 * step            # a line on the very edge gets no label: keep it inside
     if last < first:             # no line inside: one on each side
-        return math.floor(lo / step) * step - pad, math.ceil(hi / step) * step + pad
-    down, up = lo - (first - 1) * step, (last + 1) * step - hi     # widening to the next line below / above
-    return ((first - 1) * step - pad, hi) if down <= up else (lo, (last + 1) * step + pad)
+        wide = math.floor(lo / step) * step - pad, math.ceil(hi / step) * step + pad
+    else:
+        down, up = lo - (first - 1) * step, (last + 1) * step - hi     # to the next line below / above
+        wide = ((first - 1) * step - pad, hi) if down <= up else (lo, (last + 1) * step + pad)
+    # squeezing the data into less than 60 % of the plot for a second label is not worth it
+    return wide if wide[1] - wide[0] <= (hi - lo) / 0.6 else (lo, hi)
 
 
 def log_group(rec: rr.RecordingStream, group: PlotGroup, time_col: rr.TimeColumn,

@@ -85,7 +85,8 @@ def write_study_recording(
         with_ref = any(len(g.series) > 1 for g in mine)
         # one legend row per run above the data; the yaw rate's references (dimmed, same colours)
         # would double the rows, so that view shows no legend (the others name the colours)
-        y_range, corner = axis_and_legend(np.tile(values[:, None], (1, 1 if with_ref else len(mine))))
+        y_range, corner = axis_and_legend(np.tile(values[:, None], (1, 1 if with_ref else len(mine))),
+                                          max_lines=10)     # three rows of plots: ~220 px each
         name = f"{title} [{unit}]" if unit not in ("", "-") else title
         views.append(rrb.TimeSeriesView(origin="/", contents=[f"+ /{g.entity}" for g in mine], name=name,
                                         axis_y=rrb.ScalarAxis(range=y_range),
@@ -127,7 +128,8 @@ def write_study_recording(
                                     first.get("yaw", np.zeros_like(first["x"])), length, CameraOptions()))
             pts = [np.column_stack((c["x"], c["y"])) for _, c in placed] + [label_at] + (
                 [course.cones] if course is not None and len(course.cones) else [])
-            log_camera(rec, "overview", None, overview_camera(np.concatenate(pts)))
+            # the study's overview is the large 3D view, about 1.7 : 1
+            log_camera(rec, "overview", None, overview_camera(np.concatenate(pts), CameraOptions(overview_aspect=1.6)))
     return path
 
 
