@@ -36,7 +36,7 @@ from vehsim.link_model import LinkSpec
 from vehsim.paths import resolve_tyre
 from vehsim.tyre.magic_formula import (INDEX, MagicFormulaTyre, cornering_stiffness,
                                        effective_rolling_radius, longitudinal_slip_stiffness)
-from vehsim.vehicle import VehicleSpec, load_vehicle
+from vehsim.vehicle import VehicleSpec, load_vehicle, vehicle_tyre_path
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -133,9 +133,7 @@ def load_calibration(table: EcuTable, scenario_vehicle: str, source, *, relative
             raise ConfigError(source, "ecu.vehicle", name, exc.allowed) from None
         raise
     vehicle = scaled_mass(vehicle, table.mass_scale)
-    tyre_name = table.tyre or vehicle.wheel.tyre
-    path = resolve_tyre(relative(tyre_name) if table.tyre else tyre_name,
-                        source if table.tyre else vehicle.source, "ecu.tyre" if table.tyre else "wheel.tyre")
+    path = resolve_tyre(relative(table.tyre), source, "ecu.tyre") if table.tyre else vehicle_tyre_path(vehicle, source)
     tyre = MagicFormulaTyre.from_tir(path)
     sources = {"vehicle": str(vehicle.source), "tyre": str(Path(path))}
     if table.vehicle_set:

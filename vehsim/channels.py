@@ -35,9 +35,11 @@ BODY_CHANNELS: tuple[tuple[str, str, str], ...] = (
     ("vz", "m/s", "CG velocity, chassis z"),
     ("roll_rate", "rad/s", "chassis angular velocity about chassis x"),
     ("pitch_rate", "rad/s", "chassis angular velocity about chassis y"),
-    ("yaw_rate", "rad/s", "chassis angular velocity about chassis z"),
+    ("yaw_rate", "rad/s", "chassis angular velocity about chassis z (body axis: at roll phi it is about "
+                          "cos(phi) of the heading rate; heading_rate is d yaw/dt)"),
     ("ax", "m/s^2", "CG acceleration, chassis x, gravity excluded"),
-    ("ay", "m/s^2", "CG acceleration, chassis y, gravity excluded"),
+    ("ay", "m/s^2", "CG acceleration, chassis y (the rolled chassis frame), gravity excluded; ay_ground "
+                    "is in the ground plane"),
     ("beta", "rad", "sideslip angle atan2(vy, vx) (near +-pi in reverse); 0 below 0.1 m/s"),
     ("speed", "m/s", "CG speed in the chassis x-y plane"),
     ("imu_fx", "m/s^2", "ideal IMU specific force (a - g), IMU frame x, at the IMU mount"),
@@ -75,6 +77,11 @@ DERIVED_CHANNELS: tuple[tuple[str, str, str], ...] = (
     ("yaw_rate_ref", "rad/s", ("seed 000 friction-bounded reference yaw rate (eqs 29-31), from "
                                "cmd.steer_front (else steering-wheel angle / ratio), vx and the road mu at the start")),
     ("beta_rate", "rad/s", "d beta/dt, Savitzky-Golay derivative (order 2, 50 ms window; -3 dB at about 11 Hz)"),
+    ("heading_rate", "rad/s", "d yaw/dt: the heading's rate about world z, from the body rates by the Z-Y-X "
+                              "Euler kinematics (q sin(roll) + r cos(roll)) / cos(pitch)"),
+    ("ax_ground", "m/s^2", "CG acceleration along the heading in the ground plane (world x-y), gravity "
+                           "excluded: Savitzky-Golay derivative (50 ms) of the world velocity"),
+    ("ay_ground", "m/s^2", "CG acceleration across the heading in the ground plane (+ left), as ax_ground"),
     ("fy_front", "N", "front axle lateral force: fy_fl + fy_fr (each in its wheel frame)"),
     ("fy_rear", "N", "rear axle lateral force: fy_rl + fy_rr"),
 )

@@ -7,6 +7,8 @@ Pure functions of numpy arrays (SI units, angles in rad). :func:`vehsim.run` add
 
 - ``yaw_rate_ref``: the seed 000 friction-bounded reference yaw rate (eqs 29-31).
 - ``beta_rate``: d beta / dt, a Savitzky-Golay derivative (see :func:`beta_rate`).
+- ``heading_rate``: d yaw / dt from the body rates; ``ax_ground``, ``ay_ground``: the CG's
+  acceleration in the ground plane along and across the heading.
 """
 
 from __future__ import annotations
@@ -71,17 +73,8 @@ def beta_rate(t: np.ndarray, beta: np.ndarray, window: float = BETA_RATE_WINDOW)
     (odd, >= 3 samples) for short records; fewer than 4 samples use np.gradient. Assumes the
     uniform sample time of a run.
     """
-    t = np.asarray(t, dtype=float)
     b = np.unwrap(np.nan_to_num(np.asarray(beta, dtype=float)))
-    n = t.size
-    if n < 2:
-        return np.zeros(n)
-    dt = (t[-1] - t[0]) / (n - 1)
-    if n <= BETA_RATE_POLYORDER + 1:
-        return np.gradient(b, dt)
-    longest = n if n % 2 else n - 1  # savgol needs an odd window no longer than the record
-    length = min(max(round(window / dt) | 1, 3), longest)
-    return savgol_derivative(b, length, BETA_RATE_POLYORDER, dt)
+    return _smooth_derivative(np.asarray(t, dtype=float), b, window)
 
 
 def savgol_derivative(y: np.ndarray, length: int, order: int, dt: float) -> np.ndarray:
@@ -132,9 +125,47 @@ def phase_band(band: mx.PhasePlaneBand | mx.PhasePlaneTable, scenario,
     return band.lookup(ch["vx"], delta, mean_road_mu(ch))
 
 
+def heading_rate(roll: np.ndarray, pitch: np.ndarray, pitch_rate: np.ndarray, yaw_rate: np.ndarray) -> np.ndarray:
+    """d yaw / dt [rad/s] of the Z-Y-X Euler angles from the body rates q, r [rad/s]:
+    (q sin(roll) + r cos(roll)) / cos(pitch). The chassis yaw_rate r is about the rolled body
+    axis; this is the heading's rate about world z, what ground-fixed references compare."""
+    return (pitch_rate * np.sin(roll) + yaw_rate * np.cos(roll)) / np.cos(pitch)
+
+
+def ground_plane_acceleration(ch: dict[str, np.ndarray], window: float = BETA_RATE_WINDOW) -> tuple[np.ndarray, np.ndarray]:
+    """(along, across) the heading [m/s^2]: the CG's acceleration in the ground plane (world
+    x-y) in the frame of the heading, gravity excluded: the world velocity R(roll, pitch, yaw)
+    (vx, vy, vz) differentiated as beta is (Savitzky-Golay, ``window`` [s]), turned by -yaw.
+    Unlike the chassis-frame ax, ay it does not tilt with roll and pitch."""
+    r, p, y = ch["roll"], ch["pitch"], ch["yaw"]
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    vx, vy, vz = ch["vx"], ch["vy"], ch["vz"]
+    # rows 1 and 2 of Rz(yaw) Ry(pitch) Rx(roll) applied to the chassis velocity
+    vwx = cy * cp * vx + (cy * sp * sr - sy * cr) * vy + (cy * sp * cr + sy * sr) * vz
+    vwy = sy * cp * vx + (sy * sp * sr + cy * cr) * vy + (sy * sp * cr - cy * sr) * vz
+    awx, awy = (_smooth_derivative(ch["t"], v, window) for v in (vwx, vwy))
+    return cy * awx + sy * awy, -sy * awx + cy * awy
+
+
+def _smooth_derivative(t: np.ndarray, v: np.ndarray, window: float) -> np.ndarray:
+    """dv/dt by the order-2 Savitzky-Golay derivative over ``window`` [s] (odd, >= 3 samples,
+    shrunk for short records; np.gradient below 4 samples); a uniform sample time."""
+    n = t.size
+    if n < 2:
+        return np.zeros(n)
+    dt = (t[-1] - t[0]) / (n - 1)
+    if n <= BETA_RATE_POLYORDER + 1:
+        return np.gradient(v, dt)
+    longest = n if n % 2 else n - 1  # savgol needs an odd window no longer than the record
+    return savgol_derivative(v, min(max(round(window / dt) | 1, 3), longest), BETA_RATE_POLYORDER, dt)
+
+
 def derived_channels(scenario, ch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The derived channels of a run (``yaw_rate_ref`` only when steering was recorded)."""
+    ax_g, ay_g = ground_plane_acceleration(ch)
     out = {"beta_rate": beta_rate(ch["t"], ch["beta"]),
+           "heading_rate": heading_rate(ch["roll"], ch["pitch"], ch["pitch_rate"], ch["yaw_rate"]),
+           "ax_ground": ax_g, "ay_ground": ay_g,
            "fy_front": ch["fy_fl"] + ch["fy_fr"], "fy_rear": ch["fy_rl"] + ch["fy_rr"]}
     ref = yaw_rate_ref(scenario, ch)
     if ref is not None:

@@ -70,15 +70,31 @@ def _two_track_gradient(vehicle: VehicleSpec, tyre: MagicFormulaTyre, speed: flo
         return None
 
 
+# A characteristic or critical speed above this is no speed a car reaches: the car is neutral.
+NEUTRAL_SPEED_KPH = 500.0
+
+
+def handling_character(understeer_gradient: float, wheelbase: float) -> tuple[str, float | None]:
+    """("understeer" | "oversteer" | "neutral", the characteristic or critical speed [km/h],
+    None when neutral) of a car with understeer gradient K [rad/(m/s^2)]: sqrt(L/|K|) is the
+    speed of maximum yaw gain of an understeering car and the speed at which an oversteering
+    one becomes unstable; above NEUTRAL_SPEED_KPH the car is neutral for any speed it drives."""
+    k = understeer_gradient
+    if k == 0.0 or math.sqrt(wheelbase / abs(k)) * 3.6 > NEUTRAL_SPEED_KPH:
+        return "neutral", None
+    return ("understeer" if k > 0 else "oversteer"), math.sqrt(wheelbase / abs(k)) * 3.6
+
+
 def vehicle_info(vehicle: VehicleSpec, tyre: MagicFormulaTyre) -> dict:
     """What ``vehsim info`` prints: masses, loads, stiffnesses, understeer, speeds."""
     bike = bicycle_model(vehicle, tyre, aligning=True)
     loads = vehicle.static_wheel_loads
 
-    def speed_kph(v: float) -> float | None:  # None (JSON null) where the speed does not exist
-        return None if math.isnan(v) else v * 3.6
-
     c = np.asarray(cornering_stiffness(tyre, loads), dtype=float)
+    character, v_char = handling_character(bike.understeer_gradient, bike.wheelbase)
+    handling = {"understeer": f"understeer, characteristic speed {v_char:.0f} km/h" if v_char else "",
+                "oversteer": f"oversteer, critical speed {v_char:.0f} km/h" if v_char else "",
+                "neutral": f"neutral (characteristic speed above {NEUTRAL_SPEED_KPH:.0f} km/h)"}[character]
     return {
         "name": vehicle.name,
         "description": vehicle.description,
@@ -94,8 +110,9 @@ def vehicle_info(vehicle: VehicleSpec, tyre: MagicFormulaTyre) -> dict:
         "understeer_gradient_rad_s2_per_m": bike.understeer_gradient,
         # the same car with load transfer, drive slip and zero-slip tyre forces (two-track)
         "understeer_gradient_80kph_two_track_deg_per_g": _two_track_gradient(vehicle, tyre, 80.0 / 3.6),
-        "characteristic_speed_kph": speed_kph(bike.characteristic_speed),
-        "critical_speed_kph": speed_kph(bike.critical_speed),
+        "handling": handling,
+        "characteristic_speed_kph": v_char if character == "understeer" else None,
+        "critical_speed_kph": v_char if character == "oversteer" else None,
         "four_wheel_steering": vehicle.steering.rear_steer,
         "driven_wheels": list(vehicle.motor.driven),
     }

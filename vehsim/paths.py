@@ -56,9 +56,12 @@ def resolve_tyre(name: str, source=None, field: str = "tyre") -> Path:
     """A .tir path, or the name of a bundled tyre (models/tyres/<name>.tir); ``source`` and
     ``field`` name the file and field that gave it, for the error message."""
     path = Path(name)
-    if path.suffix.lower() != ".tir":
+    given = path.suffix.lower() == ".tir"
+    if not given:
         path = MODELS_DIR / "tyres" / f"{name}.tir"
     if not is_file(path):
         known = ", ".join(sorted(p.stem for p in (MODELS_DIR / "tyres").glob("*.tir")))
-        raise ConfigError(source, field, name, f"tyre file not found; bundled: {known}")
+        where = (f" (a relative path is read from the folder of {Path(source).name})"
+                 if given and source is not None and not Path(name).is_absolute() else "")
+        raise ConfigError(source, field, name, f"tyre file not found{where}; bundled: {known}")
     return path

@@ -51,7 +51,7 @@ from vehsim.road import Road, bundled_roads, load_road
 from vehsim.sensors import SensorSuiteSpec, load_sensor_spec
 from vehsim.tyre.magic_formula import MagicFormulaTyre
 from vehsim.tyre.models import TyreChoice, TyreModel, resolve_tyre_model
-from vehsim.vehicle import WHEELS, VehicleSpec, load_vehicle
+from vehsim.vehicle import WHEELS, VehicleSpec, load_vehicle, vehicle_tyre_path
 
 ALIASES = {"speed_kph": "initial.speed_kph"}
 
@@ -393,9 +393,11 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
         raise ConfigError(source, "driver.name", None, "required field is missing")
     vehicle = scaled_mass(load_vehicle(_relative(f.vehicle, source), f.vehicle_set, source, "vehicle_set"),
                           f.mass_scale)
-    tyre_name = f.tyre.file or vehicle.wheel.tyre
-    tyre = MagicFormulaTyre.from_tir(resolve_tyre(_relative(tyre_name, source) if f.tyre.file else tyre_name,
-                                                  source))
+    if f.tyre.file:          # the scenario's own tyre: relative to the scenario
+        tyre_path = resolve_tyre(_relative(f.tyre.file, source), source)
+    else:                    # the vehicle's: relative to the vehicle file, errors name it
+        tyre_path = vehicle_tyre_path(vehicle, source)
+    tyre = MagicFormulaTyre.from_tir(tyre_path)
     tyre_model = resolve_tyre_model(f.tyre, source, tyre)
     check_step(f.plant.dt, vehicle, tyre, source)
     if isinstance(f.road, str):
@@ -447,8 +449,10 @@ def _relative(name: str, source) -> str:
 
 
 def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None, **kw: Any) -> Scenario:
-    """Load ``path`` with ``overrides`` (dotted keys) and keyword overrides (``speed_kph=80``)."""
-    path = Path(path)
+    """Load ``path`` with ``overrides`` (dotted keys) and keyword overrides (``speed_kph=80``).
+    ``path``: a scenario file, or the name of a bundled one (``"step_steer"``), as ``vehsim run``."""
+    from vehsim.paths import resolve_scenario
+    path = resolve_scenario(str(path))
     data = load_toml(path)
     return scenario_from_dict(data, path, **(overrides or {}), **kw)
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from vehsim.config import field_path, from_mapping, load_toml, merge, param
 from vehsim.errors import ConfigError
-from vehsim.paths import MODELS_DIR, is_file
+from vehsim.paths import MODELS_DIR, is_file, resolve_tyre
 
 WHEELS = ("fl", "fr", "rl", "rr")
 GRAVITY = 9.81  # m/s^2, the value car14.xml uses
@@ -229,6 +229,18 @@ def vehicles_dir() -> Path:
 
 def list_vehicles() -> list[str]:
     return sorted(p.stem for p in vehicles_dir().glob("*.toml"))
+
+
+def vehicle_tyre_path(vehicle: VehicleSpec, named_by=None) -> Path:
+    """The tyre file ``vehicle.wheel.tyre`` names: a bundled tyre, or a .tir path relative to
+    the vehicle file (``vehicle.source``; else to ``named_by``, the file that gave an inline
+    vehicle). A missing one is a ConfigError naming that file and ``wheel.tyre``."""
+    owner = vehicle.source or named_by
+    name = vehicle.wheel.tyre
+    p = Path(name)
+    if owner and p.suffix.lower() == ".tir" and not p.is_absolute() and is_file(Path(owner).parent / p):
+        name = str(Path(owner).parent / p)
+    return resolve_tyre(name, owner, "wheel.tyre")
 
 
 def load_vehicle(name_or_path: str | Path, overrides: dict | None = None,

@@ -107,6 +107,7 @@ def page_views(groups: Mapping[str, str], axes: Mapping[str, tuple], *, phase: P
     pages |= {
         "motion": _grid("Vehicle motion", keep([v("plots/speed"), v("plots/vx"), v("plots/vy_vz"), v("plots/ax"),
                                                 v("plots/roll_pitch"), v("plots/body_rates"), v("plots/beta_rate"), v("plots/yaw"),
+                                                v("plots/heading_rate"), v("plots/a_ground"),
                                                 v("plots/y"), v("plots/x"), v("plots/z")])),
         "wheels": _grid("Wheels", keep([v("plots/wheel_ground_speed", name="Car and wheel speeds [km/h]"),
                                         v("plots/wheel_speed"), v("plots/slip_ratio"), v("plots/slip_angle"),

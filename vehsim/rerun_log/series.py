@@ -65,6 +65,8 @@ _BODY_GROUPS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("vy_vz", "Lateral and vertical velocity", ("vy", "vz")),
     ("roll_pitch", "Roll and pitch angle", ("roll", "pitch")),
     ("yaw", "Yaw angle", ("yaw",)),
+    ("heading_rate", "Heading rate d(yaw)/dt and body yaw rate", ("heading_rate", "yaw_rate")),
+    ("a_ground", "Ground-plane acceleration (heading frame)", ("ax_ground", "ay_ground")),
     ("body_rates", "Roll and pitch rate", ("roll_rate", "pitch_rate")),
     ("x", "Position x", ("x",)),
     ("y", "Position y", ("y",)),
