@@ -68,9 +68,9 @@ def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = F
             result = simulate(scenario, progress=progress, record=record,
                               store_dir=None if run_dir is None else run_dir.path, ecu=ecu,
                               ecu_options=ecu_options)
-            band, hit_cones = _evaluate(scenario, result, stability_band)
+            band = _evaluate(scenario, result, stability_band)
             if run_dir is not None:
-                write_outputs(result, run_dir, band, hit_cones)
+                write_outputs(result, run_dir, band)
     finally:
         if run_dir is not None:
             run_dir.close()
@@ -81,7 +81,7 @@ def run(scenario: Scenario, out: str | Path | None = None, *, progress: bool = F
 
 def _evaluate(scenario: Scenario, result: RunResult, stability_band):
     """Add the derived channels and the metrics to ``result``; returns the phase-plane band
-    per sample (or None) and the cones hit, for the recording."""
+    per sample (or None), for the recording."""
     result.channels |= derived_channels(scenario, result.channels)
     stability_band = stability_band if stability_band is not None else scenario.stability_band()
     band = None if stability_band is None else phase_band(stability_band, scenario, result.channels)
@@ -102,7 +102,7 @@ def _evaluate(scenario: Scenario, result: RunResult, stability_band):
         "simulated_time": {"value": sim_time, "unit": "s"},
         "real_time_factor": {"value": sim_time / result.wall_time if result.wall_time > 0 else 0.0, "unit": "-"},
     }
-    extra, track_info, hit_cones = manoeuvre_metrics(scenario, result.channels, result.ok)
+    extra, track_info, _ = manoeuvre_metrics(scenario, result.channels, result.ok)
     man_info = extra.pop("_manoeuvre_info", None)
     result.metrics = info | {"metrics": run_metrics(result.channels) | extra | ecu_metrics(result.ecu_timing)}
     result.metrics["ecu"] = {"calibration": dict(scenario.calibration.sources),
@@ -120,7 +120,7 @@ def _evaluate(scenario: Scenario, result: RunResult, stability_band):
     if warning:
         result.metrics["warnings"] = [warning]
         warnings.warn(f"{scenario.name}: {warning}", UserWarning, stacklevel=3)
-    return band, hit_cones
+    return band
 
 
 def _steered(channels) -> bool:
@@ -158,15 +158,15 @@ def _write_run_rrd(result: RunResult, path: Path, band) -> None:
         metrics=result.metrics, page=f.output.review, faults=[(x.time, x.wheel, x.eta) for x in scenario.faults])
 
 
-def write_outputs(result: RunResult, out: Path | RunDir, band=None, hit_cones=()) -> None:
+def write_outputs(result: RunResult, out: Path | RunDir, band=None) -> None:
     """Write ``result`` into the run directory ``out`` (as the scenario's ``[output]`` says):
     timeseries.parquet, ecu_timing.parquet, run.rrd (``band``: the phase-plane band per
-    sample; the cones hit are read from the metrics, ``hit_cones`` is kept for callers),
+    sample; the cones hit, with their times, are read from the metrics),
     metrics.json; their paths go to ``result.paths``. All under temporary names first, then renamed together
     (:mod:`vehsim.run_dir`); metrics.json lists them."""
     if not isinstance(out, RunDir):
         with open_run_dir(out) as run_dir:
-            return write_outputs(result, run_dir, band, hit_cones)
+            return write_outputs(result, run_dir, band)
     scenario = result.scenario
     f = scenario.file
     keys = {}

@@ -129,13 +129,19 @@ _DISPLAY_BY_QUANTITY: dict[str, tuple[str, float]] = {
 }
 
 
+def split_wheel(name: str) -> tuple[str, str | None]:
+    """``"est.ukf.mu_sigma_fl"`` -> (``"est.ukf.mu_sigma"``, ``"fl"``); (name, None) without a wheel suffix."""
+    for w in WHEEL_SUFFIXES:
+        if name.endswith(f"_{w}"):
+            return name[: -len(w) - 1], w
+    return name, None
+
+
 def display_unit(channel: str, unit: str | None = None) -> tuple[str, float]:
     """(unit, factor) a channel is plotted in: plotted value = factor x recorded (SI) value.
     ``unit``: the recorded unit (default the contract's; ECU-side channels give theirs)."""
     unit = UNITS.get(channel, "") if unit is None else unit
-    base = channel.rsplit(".", 1)[-1]
-    for w in WHEEL_SUFFIXES:
-        base = base.removesuffix(f"_{w}")
+    base = split_wheel(channel.rsplit(".", 1)[-1])[0]
     if base in _DISPLAY_BY_QUANTITY and unit in ("rad/s", "-", "m", ""):
         return _DISPLAY_BY_QUANTITY[base]
     return _DISPLAY_BY_UNIT.get(unit, (unit, 1.0))

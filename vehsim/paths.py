@@ -40,6 +40,18 @@ def is_file(path: str | Path) -> bool:
         return False
 
 
+def relative_to(name: str, source) -> str:
+    """``name`` as a path relative to the folder of the file ``source`` that gives it, when
+    it has a suffix, is not absolute and that file exists; else ``name`` unchanged (a bundled
+    name, or a path from the working directory)."""
+    p = Path(name)
+    if source and not p.is_absolute() and p.suffix:
+        cand = Path(source).parent / p
+        if is_file(cand):
+            return str(cand)
+    return name
+
+
 def resolve_scenario(name: str) -> Path:
     """A path, or the name of a bundled scenario (scenarios/<name>.toml)."""
     p = Path(name)

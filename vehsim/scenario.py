@@ -43,7 +43,7 @@ from vehsim.manoeuvres.iso3888 import Footprint, max_path_margin
 from vehsim.manoeuvres.iso4138 import circle_path
 from vehsim.manoeuvres.loop import ISO3888_1_LENGTH, dlc_loop_path, lap_length
 from vehsim.metrics import PhasePlaneBand
-from vehsim.paths import is_file, resolve_tyre  # resolve_tyre: callers import it from here
+from vehsim.paths import relative_to, resolve_tyre  # resolve_tyre: callers import it from here
 from vehsim.plant.initial import InitialState
 from vehsim.plant.step_limit import check_step
 from vehsim.plugins import create
@@ -391,10 +391,10 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     f = from_mapping(ScenarioFile, data, source)
     if "driver" in data and "name" not in data["driver"]:
         raise ConfigError(source, "driver.name", None, "required field is missing")
-    vehicle = scaled_mass(load_vehicle(_relative(f.vehicle, source), f.vehicle_set, source, "vehicle_set"),
+    vehicle = scaled_mass(load_vehicle(relative_to(f.vehicle, source), f.vehicle_set, source, "vehicle_set"),
                           f.mass_scale)
     if f.tyre.file:          # the scenario's own tyre: relative to the scenario
-        tyre_path = resolve_tyre(_relative(f.tyre.file, source), source)
+        tyre_path = resolve_tyre(relative_to(f.tyre.file, source), source)
     else:                    # the vehicle's: relative to the vehicle file, errors name it
         tyre_path = vehicle_tyre_path(vehicle, source)
     tyre = MagicFormulaTyre.from_tir(tyre_path)
@@ -403,7 +403,7 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     if isinstance(f.road, str):
         if not f.road.endswith(".toml") and f.road not in bundled_roads():
             raise ConfigError(source, "road", f.road, f"unknown road; bundled: {', '.join(bundled_roads())}")
-        road = load_road(_relative(f.road, source) if f.road.endswith(".toml") else f.road, source)
+        road = load_road(relative_to(f.road, source) if f.road.endswith(".toml") else f.road, source)
     elif isinstance(f.road, dict):
         road = Road.from_config(f.road, source, field_prefix="road")
     else:
@@ -426,7 +426,7 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     stage_source = stack_file or source      # a stack file's stages are reported against it
     stack = resolve_stack(*stage_tables(f.estimators, f.controllers, f.estimator, f.controller, source),
                           stage_source, stack_file)
-    calibration = load_calibration(f.ecu, f.vehicle, source, relative=lambda p: _relative(p, source))
+    calibration = load_calibration(f.ecu, f.vehicle, source, relative=lambda p: relative_to(p, source))
     if f.ecu.oracle_faults:
         calibration = dataclasses.replace(calibration, motor_faults=tuple((x.time, x.wheel, x.eta) for x in faults),
                                           sources=dict(calibration.sources) | {"motor_faults": "oracle"})
@@ -436,16 +436,6 @@ def scenario_from_dict(data: dict, source: str | Path | None = None, **overrides
     validate_plugin("driver", f.driver.name, f.driver.options, source, "driver", f.plant.dt)
     validate_options(stack, stage_source, f.plant.dt)
     return scenario
-
-
-def _relative(name: str, source) -> str:
-    """Paths in a scenario are relative to the scenario file."""
-    p = Path(name)
-    if source is not None and not p.is_absolute() and p.suffix:
-        cand = Path(source).parent / p
-        if is_file(cand):
-            return str(cand)
-    return name
 
 
 def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None, **kw: Any) -> Scenario:

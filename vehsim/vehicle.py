@@ -19,7 +19,7 @@ import numpy as np
 
 from vehsim.config import field_path, from_mapping, load_toml, merge, param
 from vehsim.errors import ConfigError
-from vehsim.paths import MODELS_DIR, is_file, resolve_tyre
+from vehsim.paths import MODELS_DIR, is_file, relative_to, resolve_tyre
 
 WHEELS = ("fl", "fr", "rl", "rr")
 GRAVITY = 9.81  # m/s^2, the value car14.xml uses
@@ -236,11 +236,7 @@ def vehicle_tyre_path(vehicle: VehicleSpec, named_by=None) -> Path:
     the vehicle file (``vehicle.source``; else to ``named_by``, the file that gave an inline
     vehicle). A missing one is a ConfigError naming that file and ``wheel.tyre``."""
     owner = vehicle.source or named_by
-    name = vehicle.wheel.tyre
-    p = Path(name)
-    if owner and p.suffix.lower() == ".tir" and not p.is_absolute() and is_file(Path(owner).parent / p):
-        name = str(Path(owner).parent / p)
-    return resolve_tyre(name, owner, "wheel.tyre")
+    return resolve_tyre(relative_to(vehicle.wheel.tyre, owner), owner, "wheel.tyre")
 
 
 def load_vehicle(name_or_path: str | Path, overrides: dict | None = None,

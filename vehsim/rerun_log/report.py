@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import rerun as rr
 
-from vehsim.channels import display_unit
+from vehsim.channels import WHEEL_SUFFIXES as WHEELS
+from vehsim.channels import display_unit, split_wheel
 from vehsim.rerun_log.stream import time_column
 
 METRICS_ENTITY = "review/metrics"
@@ -108,9 +109,7 @@ def is_intervention_flag(channel: str) -> bool:
     slip limiter, a bounded allocation) or an ABS ``phase`` (0 off, > 0 in a cycle)."""
     if not channel.startswith("ctrl.") or channel.count(".") < 2:
         return False
-    base = channel.rsplit(".", 1)[-1]
-    for w in ("fl", "fr", "rl", "rr"):
-        base = base.removesuffix(f"_{w}")
+    base = split_wheel(channel.rsplit(".", 1)[-1])[0]
     return base in ("active", "phase") or base.endswith("_active")
 
 
@@ -118,7 +117,6 @@ def run_events(ch: Mapping[str, np.ndarray], metrics: Mapping, faults: Sequence[
     """The events of a run, by time: motor faults ((time [s], wheel index, eta)), cone hits
     (metrics ``track.cone_hits``), controller interventions (rising and falling edges of every
     flag :func:`is_intervention_flag` names) and the failure."""
-    from vehsim.rerun_log.geometry import WHEELS
     t = ch["t"]
 
     def where(time: float) -> tuple[float, float] | None:

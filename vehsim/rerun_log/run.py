@@ -37,6 +37,7 @@ from vehsim.rerun_log.series import (
     group_values,
     log_group,
     plot_groups,
+    wheel_ground_speeds,
 )
 from vehsim.rerun_log.stream import recording, time_column, validate_channels
 
@@ -91,7 +92,7 @@ def write_rrd(
 
     groups = plot_groups(ch, units)
     est, extra = estimate_groups(ch, estimate_truth_pairs(ch), units)
-    view_ch = ch | extra
+    view_ch = ch | wheel_ground_speeds(ch) | extra
     braking = []
     t_brake = (metrics.get("metrics") or {}).get("t_brake", {}).get("value")
     if page == "braking" and t_brake is not None and "x" in ch and "y" in ch:

@@ -122,12 +122,13 @@ def _mesh(mesh: Mesh, colour=None) -> rr.Mesh3D:
                      albedo_factor=None if colour is None else (*colour, 255))
 
 
-def body_mesh(car: CarGeometry, vehicle_height: float | None = None) -> Mesh:
-    """The car body of ``car``'s proportions (its box is the vehicle file's body)."""
+def body_mesh(car: CarGeometry) -> Mesh:
+    """The car body of ``car``'s proportions (its box is the vehicle file's body: length,
+    width and 0.7 of its height, :func:`vehsim.model.body_box`)."""
     half, centre = car.body_half_size, car.body_center
     wheel_z = float(np.mean(car.wheel_positions[:, 2]))
     ground = wheel_z - car.wheel_radius
-    height = vehicle_height if vehicle_height is not None else 2.0 * half[2] / 0.7
+    height = 2.0 * half[2] / 0.7
     front = float(car.wheel_positions[:2, 0].mean())
     rear = float(car.wheel_positions[2:, 0].mean())
     return car_body(2 * half[0], 2 * half[1], height, (front, rear), wheel_z, car.wheel_radius, ground, centre[0])

@@ -17,7 +17,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from vehsim.channels import display_unit
+from vehsim.channels import display_unit, split_wheel
 from vehsim.rerun_log.geometry import WHEEL_COLOURS, WHEELS
 from vehsim.rerun_log.stream import entity_part
 
@@ -98,13 +98,13 @@ _WHEEL_GROUPS: tuple[tuple[str, str, str], ...] = (
 )
 _TORQUE_KINDS = (("torque_cmd", "commanded", (120, 120, 120)), ("torque_motor", "motor", MEASURED_COLOUR),
                  ("torque_brake", "brake", (214, 39, 40)))
-# series computed for display only: wheel circumferential speed omega * Re (vs the car's speed)
-WHEEL_GROUND_SPEED = "omega_re"
 
-
-def wheel_ground_speed(ch: Mapping[str, np.ndarray], w: str) -> np.ndarray:
-    """omega_w x re_w [m/s]: the wheel's circumferential speed, comparable with the car's."""
-    return ch[f"omega_{w}"] * ch[f"re_{w}"]
+def wheel_ground_speeds(ch: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Display-only channels ``review.omega_re_<w>`` = omega_w x re_w [m/s]: each wheel's
+    circumferential speed, comparable with the car's (none without omega and re)."""
+    if not all(f"omega_{w}" in ch and f"re_{w}" in ch for w in WHEELS):
+        return {}
+    return {f"review.omega_re_{w}": ch[f"omega_{w}"] * ch[f"re_{w}"] for w in WHEELS}
 
 
 def _group(entity: str, title: str, channels: Sequence[str], ch: Mapping[str, np.ndarray],
@@ -149,7 +149,7 @@ def plot_groups(ch: Mapping[str, np.ndarray], units: Mapping[str, str] = {}) -> 
                      [c.split(".")[0] for c in steering])
     used.update(steering)
     if all(f"omega_{w}" in ch and f"re_{w}" in ch for w in WHEELS) and "speed" in ch:
-        channels = ["speed"] + [f"{WHEEL_GROUND_SPEED}_{w}" for w in WHEELS]
+        channels = ["speed"] + [f"review.omega_re_{w}" for w in WHEELS]     # wheel_ground_speeds
         groups.append(PlotGroup("plots/wheel_ground_speed", "Wheel speed x Re and car speed", "km/h", 3.6,
                                 tuple(Series(c, label, colour) for c, label, colour in
                                       zip(channels, ["car", *WHEELS], [(230, 230, 230), *wheel_colours]))))
@@ -195,11 +195,8 @@ def _unit_slug(unit: str) -> str:
 def _sigma_names(estimate: str) -> list[str]:
     """Where an estimator puts the standard deviation of ``estimate``: ``<name>_sigma``, or
     for a per-wheel ``<name>_<w>``, ``<name>_sigma_<w>``."""
-    names = [f"{estimate}_sigma"]
-    for w in WHEELS:
-        if estimate.endswith(f"_{w}"):
-            names.append(f"{estimate.removesuffix(f'_{w}')}_sigma_{w}")
-    return names
+    base, w = split_wheel(estimate)
+    return [f"{estimate}_sigma"] + ([f"{base}_sigma_{w}"] if w else [])
 
 
 def estimate_groups(ch: Mapping[str, np.ndarray], pairs: Sequence[tuple[str, str]],
@@ -253,14 +250,8 @@ def braking_channels(ch: Mapping[str, np.ndarray], t_brake: float) -> dict[str, 
 
 
 def group_values(group: PlotGroup, ch: Mapping[str, np.ndarray]) -> np.ndarray:
-    """(n, k) plotted values of a group's k series."""
-    cols = []
-    for s in group.series:
-        if s.channel.startswith(WHEEL_GROUND_SPEED + "_"):
-            cols.append(wheel_ground_speed(ch, s.channel.rsplit("_", 1)[1]))
-        else:
-            cols.append(np.asarray(ch[s.channel], dtype=np.float64))
-    return np.column_stack(cols) * group.factor
+    """(n, k) plotted values of a group's k series (``ch`` with the display-only channels)."""
+    return np.column_stack([np.asarray(ch[s.channel], dtype=np.float64) for s in group.series]) * group.factor
 
 
 def axis_and_legend(values: np.ndarray, max_lines: int = 6) -> tuple[tuple[float, float], rrb.Corner2D]:
